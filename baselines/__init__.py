@@ -1,0 +1,1 @@
+"""Baseline policies (DP, DP force-concat, RDP); added by the policy issues."""

@@ -1,0 +1,362 @@
+"""ContactRichEnv: the table-top scene every phaforce-bench task subclasses.
+
+A Flexiv Rizon 4s with a Grav-like gripper and a flange F/T sensor stands at a table. The action
+a_t in R^8 is an absolute TCP target (position 3 + unit quaternion xyzw 4) plus the gripper width
+(1, metres), sent at f_c = 24 Hz and tracked by a Cartesian impedance controller at every physics
+substep (1/480 s), with the target interpolated across the substeps. Observations: the three
+cameras (`wrist`, `left`, `right`), the TCP-frame external wrench and its last H_w = 36 samples,
+TCP pose and gripper width.
+
+Subclasses follow robosuite's order: `__init__` knobs, `_load_model` (call super, then add
+objects through `_task_objects()`), `_setup_references`, `_setup_observables`, `_reset_internal`,
+`reward`, `_check_success`, and extend `evaluate()`, the one per-step dict that success checks,
+labels and metrics read.
+"""
+
+from collections import OrderedDict
+
+import mujoco
+import numpy as np
+from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
+from robosuite.models.arenas import TableArena
+from robosuite.models.tasks import ManipulationTask
+from robosuite.utils.observables import Observable, sensor
+
+from phaforce_bench.geometry import validate_quat
+from robosuite_tasks.cameras import (
+    CAMERA_MJCF_NAMES,
+    DEFAULT_CAMERA_SIZE,
+    DEFAULT_CAMERAS,
+    apply_fast_render_settings,
+    look_at_quat,
+    validate_camera_names,
+)
+from robosuite_tasks.controller import DEFAULT_STIFFNESS, CartesianImpedanceController, ImpedanceGains
+from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE, RIZON4S_HOME_QPOS
+from robosuite_tasks.wrench import H_W, FlangeWrenchSensor
+
+CONTROL_FREQ = 24  # f_c, Hz
+PHYSICS_TIMESTEP = 1.0 / 480.0  # divides 1/24 s exactly: 20 substeps per control step
+ACTION_DIM = 8  # position (3) + quaternion xyzw (4) + gripper width (1)
+SUPPORTED_ROBOTS = ("Rizon4s",)
+WORKSPACE_RADIUS = 2.0  # m from the robot base: a target beyond is a unit error, not a pose
+
+TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
+TABLE_TOP_Z = 0.8
+TABLE_FRICTION = (1.0, 5e-3, 1e-4)
+# External cameras: front corners of the table, looking at the workspace centre.
+EXTERNAL_CAMERA_POSES = {
+    "left": ((0.85, 0.6, 1.4), (0.05, 0.0, 0.9)),
+    "right": ((0.85, -0.6, 1.4), (0.05, 0.0, 0.9)),
+}
+EXTERNAL_CAMERA_FOVY = 50
+
+
+class ContactRichEnv(ManipulationEnv):
+    """Rizon 4s at a table: the base scene and control stack of every contact-rich task.
+
+    The base scene has no objects and never succeeds; it is directly usable (`robosuite.make(
+    "ContactRichEnv", robots="Rizon4s")`) for controller and sensor checks.
+
+    Args:
+        robots: must be "Rizon4s".
+        camera_names: subset of ("wrist", "left", "right"); empty for no image observations.
+        camera_size: image height = width in pixels (default 84), or (height, width).
+        stiffness: Cartesian stiffness in the TCP frame, [N/m]*3 + [N*m/rad]*3.
+        damping_ratio: zeta of the impedance law.
+        wrench_noise_std: (force N, torque N*m) white noise of each F/T sample.
+        render_quality: "fast" (no shadows, reflections, multisampling) or "default".
+        horizon: episode length in control steps.
+        seed: seed of the env's numpy Generator (`self.rng`); `reset(seed=...)` reseeds it.
+    """
+
+    def __init__(
+        self,
+        robots="Rizon4s",
+        camera_names=DEFAULT_CAMERAS,
+        camera_size=DEFAULT_CAMERA_SIZE,
+        stiffness=DEFAULT_STIFFNESS,
+        damping_ratio=1.0,
+        wrench_noise_std=(0.05, 0.002),
+        render_quality="fast",
+        horizon=480,
+        ignore_done=False,
+        has_renderer=False,
+        has_offscreen_renderer=None,
+        render_camera=None,
+        seed=None,
+        **kwargs,
+    ):
+        names = [robots] if isinstance(robots, str) else list(robots)
+        if len(names) != 1 or names[0] not in SUPPORTED_ROBOTS:
+            raise ValueError(f"robots={robots!r}: phaforce-bench tasks support exactly one of {SUPPORTED_ROBOTS}")
+        if kwargs.get("controller_configs") is not None:
+            raise ValueError(
+                "controller_configs is not used: ContactRichEnv tracks absolute TCP targets with its own "
+                "Cartesian impedance controller; set stiffness=(kx, ky, kz, krx, kry, krz) and damping_ratio instead"
+            )
+        if render_quality not in ("fast", "default"):
+            raise ValueError(f"render_quality={render_quality!r}: expected 'fast' or 'default'")
+        self.public_camera_names = validate_camera_names(camera_names)
+        if isinstance(camera_size, (int, np.integer)):
+            camera_size = (int(camera_size), int(camera_size))
+        if len(camera_size) != 2 or min(camera_size) < 8:
+            raise ValueError(f"camera_size={camera_size!r}: expected an int or (height, width) of at least 8 px")
+        self.camera_size = tuple(int(s) for s in camera_size)
+        self.gains = ImpedanceGains(stiffness=tuple(stiffness), damping_ratio=damping_ratio)
+        self.wrench_noise_std = tuple(wrench_noise_std)
+        self.render_quality = render_quality
+        self.table_full_size = TABLE_FULL_SIZE
+        self.table_offset = np.array((0.0, 0.0, TABLE_TOP_Z))
+        self.termination_reason = None
+        if has_offscreen_renderer is None:
+            has_offscreen_renderer = bool(self.public_camera_names)
+        super().__init__(
+            robots=names,
+            gripper_types="default",
+            initialization_noise=None,
+            use_camera_obs=False,  # our own camera observables: fixed names, correct orientation
+            has_renderer=has_renderer,
+            has_offscreen_renderer=has_offscreen_renderer,
+            render_camera=render_camera,
+            control_freq=CONTROL_FREQ,
+            lite_physics=True,
+            horizon=horizon,
+            ignore_done=ignore_done,
+            hard_reset=False,
+            camera_names=[],
+            seed=seed,
+            **kwargs,
+        )
+
+    # ------------------------------------------------------------------ model
+    def _task_objects(self):
+        """MujocoObjects a task adds to the scene (none in the base scene)."""
+        return []
+
+    def _load_model(self):
+        super()._load_model()
+        robot_model = self.robots[0].robot_model
+        robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        arena = TableArena(
+            table_full_size=self.table_full_size, table_friction=TABLE_FRICTION, table_offset=self.table_offset
+        )
+        arena.set_origin([0, 0, 0])
+        for name, (pos, target) in EXTERNAL_CAMERA_POSES.items():
+            arena.set_camera(name, pos, look_at_quat(pos, target), camera_attribs={"fovy": str(EXTERNAL_CAMERA_FOVY)})
+        self.model = ManipulationTask(
+            mujoco_arena=arena, mujoco_robots=[robot_model], mujoco_objects=self._task_objects()
+        )
+        option = self.model.root.find("option")
+        option.set("timestep", repr(PHYSICS_TIMESTEP))
+        option.set("integrator", "implicitfast")  # joint damping integrated implicitly: stable at 480 Hz
+        if self.render_quality == "fast":
+            visual = self.model.root.find("visual")
+            quality = visual.find("quality")
+            if quality is None:
+                quality = visual.makeelement("quality", {})
+                visual.append(quality)
+            quality.set("offsamples", "0")  # no multisampling in the offscreen buffer
+
+    def initialize_time(self, control_freq):
+        super().initialize_time(control_freq)
+        self.model_timestep = PHYSICS_TIMESTEP
+        # 1/24 s over 1/480 s is 20 up to rounding: never let a float floor make it 19.
+        self.n_substeps = int(round(self.control_timestep / self.model_timestep))
+
+    # ------------------------------------------------------------- references
+    def _setup_references(self):
+        super()._setup_references()
+        m, d = self.sim.model._model, self.sim.data._data
+        robot = self.robots[0]
+        gripper = robot.gripper["right"]
+        self.tcp_site_id = self.sim.model.site_name2id(gripper.important_sites["grip_site"])
+        self.ft_site_id = self.sim.model.site_name2id(gripper.naming_prefix + "ft_frame")
+        self.gripper_body_id = m.site_bodyid[self.ft_site_id]
+        force_id = self.sim.model.sensor_name2id(gripper.naming_prefix + "force_ee")
+        torque_id = self.sim.model.sensor_name2id(gripper.naming_prefix + "torque_ee")
+        self.arm_qpos_idx = np.array(robot._ref_arm_joint_pos_indexes)
+        self.arm_qvel_idx = np.array(robot._ref_arm_joint_vel_indexes)
+        self.arm_actuator_idx = np.array(robot._ref_arm_joint_actuator_indexes)
+        self.gripper_actuator_id = robot._ref_joint_gripper_actuator_indexes["right"][0]
+        self.finger_qpos_idx = np.array(robot._ref_gripper_joint_pos_indexes["right"])
+        self.controller = CartesianImpedanceController(
+            m, d, self.tcp_site_id, self.arm_qpos_idx, self.arm_qvel_idx, self.arm_actuator_idx,
+            RIZON4S_HOME_QPOS, self.gains,
+        )
+        self.wrench_sensor = FlangeWrenchSensor(
+            m, d, m.sensor_adr[force_id], m.sensor_adr[torque_id], self.ft_site_id, self.tcp_site_id,
+            self.gripper_body_id, history=H_W, noise_std=self.wrench_noise_std, rng=self.rng,
+        )
+        self.robot_base_pos = self.sim.data.body_xpos[self.sim.model.body_name2id(robot.robot_model.root_body)].copy()
+
+    # ------------------------------------------------------------ observables
+    def _setup_observables(self):
+        observables = super()._setup_observables()
+
+        @sensor(modality="force")
+        def wrench(obs_cache):
+            return self.wrench_sensor.last.copy()  # (6,) F, tau at the TCP, TCP frame
+
+        @sensor(modality="force_hist")  # own modality: robosuite concatenates each modality's arrays
+        def wrench_hist(obs_cache):
+            return self.wrench_sensor.wrench_hist  # (H_w, 6), oldest first
+
+        @sensor(modality="proprio")
+        def tcp_pose(obs_cache):
+            pos, quat = self.controller.tcp_pose()
+            return np.concatenate((pos, quat))  # (7,) position + quaternion xyzw, world frame
+
+        @sensor(modality="proprio")
+        def gripper_width(obs_cache):
+            return np.array([self.gripper_width()])  # (1,) metres
+
+        sensors = [wrench, wrench_hist, tcp_pose, gripper_width]
+        for cam in self.public_camera_names:
+            sensors.append(self._camera_sensor(cam))
+        for s in sensors:
+            observables[s.__name__] = Observable(name=s.__name__, sensor=s, sampling_rate=self.control_freq)
+        return observables
+
+    def _camera_sensor(self, cam):
+        mjcf_name = CAMERA_MJCF_NAMES[cam]
+        height, width = self.camera_size
+
+        @sensor(modality="image")
+        def camera(obs_cache):
+            # MuJoCo reads pixels bottom row first; flip so row 0 is the top of the image.
+            return self.sim.render(camera_name=mjcf_name, width=width, height=height)[::-1]
+
+        camera.__name__ = f"{cam}_image"
+        return camera
+
+    # ----------------------------------------------------------------- reset
+    def reset(self, seed=None):
+        """Reset the episode; with `seed`, the episode (and everything drawn from `self.rng`) is reproducible."""
+        if seed is not None:
+            self.seed = int(seed)
+            self.rng = np.random.default_rng(self.seed)
+        return super().reset()
+
+    def _reset_internal(self):
+        super()._reset_internal()
+        if self.has_offscreen_renderer and self.render_quality == "fast":
+            apply_fast_render_settings(self.sim._render_context_offscreen)
+        self.termination_reason = None
+        self._warning_counts = self._instability_warnings()
+        self.wrench_sensor.rng = self.rng
+        self.wrench_sensor.set_payload(0.0)
+        self.sim.data.ctrl[self.gripper_actuator_id] = self.gripper_width() / 2.0
+        self.sim.forward()
+        self.controller.reset()
+        # Start from the static reading: the holding torques applied, as on a robot already at rest.
+        self.controller.apply(0)
+        self.sim.forward()
+        self.wrench_sensor.reset()
+
+    # ------------------------------------------------------------------ step
+    @property
+    def action_spec(self):
+        low = np.concatenate((np.full(7, -np.inf), [GRIPPER_WIDTH_RANGE[0]]))
+        high = np.concatenate((np.full(7, np.inf), [GRIPPER_WIDTH_RANGE[1]]))
+        return low, high
+
+    @property
+    def action_dim(self):
+        return ACTION_DIM
+
+    def parse_action(self, action):
+        """Validate a_t: (target position (3,), unit quaternion xyzw (4,), width). Clear errors on bad input.
+
+        A slightly non-unit quaternion (|norm - 1| <= 1e-2) is normalised; anything else is an error.
+        """
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (ACTION_DIM,):
+            raise ValueError(
+                f"action has shape {a.shape}: expected ({ACTION_DIM},) = position (3) + quaternion xyzw (4) + width (1)"
+            )
+        pos = a[:3]
+        if not np.all(np.isfinite(pos)):
+            raise ValueError(f"action position {pos}: expected finite values (metres, world frame)")
+        if np.linalg.norm(pos - self.robot_base_pos) > WORKSPACE_RADIUS:
+            raise ValueError(
+                f"action position {pos}: more than {WORKSPACE_RADIUS} m from the robot base at "
+                f"{np.round(self.robot_base_pos, 3)} (positions are in metres, world frame)"
+            )
+        quat = validate_quat(a[3:7], name="action quaternion (xyzw)")
+        width = a[7]
+        lo, hi = GRIPPER_WIDTH_RANGE
+        if not (np.isfinite(width) and lo - 1e-9 <= width <= hi + 1e-9):
+            raise ValueError(f"action gripper width {width}: expected a value in [{lo}, {hi}] m")
+        return pos, quat, float(np.clip(width, lo, hi))
+
+    def step(self, action):
+        """Run one control period (1/f_c): n_substeps physics steps with the impedance law at each."""
+        if self.done:
+            raise ValueError("executing action in terminated episode")
+        pos, quat, width = self.parse_action(action)
+        self.timestep += 1
+        self.controller.set_target(pos, quat, self.n_substeps)
+        self.sim.data.ctrl[self.gripper_actuator_id] = width / 2.0
+        m, d = self.sim.model._model, self.sim.data._data
+        for i in range(self.n_substeps):
+            mujoco.mj_step1(m, d)
+            self.controller.apply(i)
+            mujoco.mj_step2(m, d)
+            self.wrench_sensor.accumulate()
+        mujoco.mj_forward(m, d)  # observations see the post-step state, not the last substep's start
+        self.wrench_sensor.sample()
+        self.cur_time += self.control_timestep
+        self._check_instability()
+        self._update_observables(force=True)
+        reward, done, info = self._post_action(action)
+        return self._get_observations(), reward, done, info
+
+    def _post_action(self, action):
+        reward, done, info = super()._post_action(action)
+        if self.termination_reason is not None:
+            self.done = done = True
+        info["evaluate"] = self.evaluate()
+        info["termination_reason"] = self.termination_reason or ("horizon" if done else None)
+        return reward, done, info
+
+    # --------------------------------------------------------- instability
+    @staticmethod
+    def _warning_kinds():
+        w = mujoco.mjtWarning
+        return (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_CONTACTFULL, w.mjWARN_CNSTRFULL)
+
+    def _instability_warnings(self):
+        return np.array([self.sim.data._data.warning[k].number for k in self._warning_kinds()])
+
+    def _check_instability(self):
+        """End the episode with a recorded reason (not a crash) on NaN state or a MuJoCo instability warning."""
+        d = self.sim.data
+        counts = self._instability_warnings()
+        new = counts > self._warning_counts
+        self._warning_counts = counts
+        if new.any():
+            kinds = [mujoco.mjtWarning(k).name for k, n in zip(self._warning_kinds(), new) if n]
+            self.termination_reason = f"sim_instability: MuJoCo warning {', '.join(kinds)} at t={self.cur_time:.3f}s"
+        elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+                  and np.all(np.isfinite(self.wrench_sensor.last))):
+            self.termination_reason = f"sim_instability: non-finite state at t={self.cur_time:.3f}s"
+
+    # ------------------------------------------------------------- task API
+    def gripper_width(self):
+        """Finger opening in metres (sum of the two finger travels)."""
+        return float(np.sum(self.sim.data.qpos[self.finger_qpos_idx]))
+
+    def tcp_pose(self):
+        """Current TCP (position (3,), quaternion xyzw (4,)) in the world frame."""
+        return self.controller.tcp_pose()
+
+    def reward(self, action=None):
+        return float(self._check_success())
+
+    def _check_success(self):
+        return False
+
+    def evaluate(self):
+        """Named per-step quantities; tasks extend this dict. Every consumer reads success from here."""
+        return OrderedDict(success=bool(self._check_success()), unstable=self.termination_reason is not None)
