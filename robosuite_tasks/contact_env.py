@@ -230,6 +230,11 @@ class ContactRichEnv(ManipulationEnv):
         camera.__name__ = f"{cam}_image"
         return camera
 
+    def _get_observations(self, force_update=False):
+        obs = super()._get_observations(force_update=force_update)
+        obs["gripper_width"] = np.atleast_1d(obs["gripper_width"])  # robosuite squeezes 1-element arrays
+        return obs
+
     # ----------------------------------------------------------------- reset
     def reset(self, seed=None):
         """Reset the episode; with `seed`, the episode (and everything drawn from `self.rng`) is reproducible."""
