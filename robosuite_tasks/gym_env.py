@@ -41,7 +41,7 @@ class ContactRichGymEnv(gym.Env):
         value = np.asarray(value)
         if key.endswith("_image"):
             return spaces.Box(0, 255, shape=value.shape, dtype=np.uint8)
-        return spaces.Box(-np.inf, np.inf, shape=value.shape, dtype=np.float64)
+        return spaces.Box(-np.inf, np.inf, shape=value.shape, dtype=value.dtype)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)

@@ -1,0 +1,71 @@
+"""Simulation speed: physics-only control steps/s, ms per camera frame, steps/s with three cameras.
+
+Run with `phaforce-bench perf`; figures go to BENCHMARKS.md with date, command and machine.
+Goals on a 2-core CPU: physics-only >= 240 control steps/s (10x real time at f_c = 24 Hz) and
+three 84x84 cameras >= 24 control steps/s (real time).
+"""
+
+import time
+
+import numpy as np
+
+
+def _moving_actions(env, steps):
+    """A slow circle of the TCP (2 cm radius, 1 Hz) with the gripper half open: arm in motion."""
+    pos, quat = env.tcp_pose()
+    t = np.arange(steps) / env.control_freq
+    offsets = 0.02 * np.stack((np.cos(2 * np.pi * t) - 1, np.sin(2 * np.pi * t), np.zeros_like(t)), axis=1)
+    return [np.concatenate((pos + o, quat, [0.05])) for o in offsets]
+
+
+def _steps_per_second(env, steps, seed=0):
+    env.reset(seed=seed)
+    actions = _moving_actions(env, steps)
+    env.step(actions[0])  # warm-up (first render allocates buffers)
+    start = time.perf_counter()
+    for a in actions[1:]:
+        env.step(a)
+    return (steps - 1) / (time.perf_counter() - start)
+
+
+def _ms_per_frame(env, camera_mjcf_name, frames, size):
+    env.sim.render(camera_name=camera_mjcf_name, width=size, height=size)
+    start = time.perf_counter()
+    for _ in range(frames):
+        env.sim.render(camera_name=camera_mjcf_name, width=size, height=size)
+    return 1000.0 * (time.perf_counter() - start) / frames
+
+
+def run_perf(physics_steps=960, camera_steps=240, frames=100, size=84):
+    """Measure and return a dict of named figures."""
+    import robosuite
+
+    import robosuite_tasks  # noqa: F401
+    from robosuite_tasks.cameras import CAMERA_MJCF_NAMES
+
+    results = {}
+    env = robosuite.make("ContactRichEnv", robots="Rizon4s", camera_names=(), ignore_done=True)
+    results["physics_only_steps_per_s"] = _steps_per_second(env, physics_steps)
+    env.close()
+    for quality in ("fast", "default"):
+        env = robosuite.make("ContactRichEnv", robots="Rizon4s", camera_size=size, render_quality=quality, ignore_done=True)
+        env.reset(seed=0)
+        per_cam = {c: _ms_per_frame(env, m, frames, size) for c, m in CAMERA_MJCF_NAMES.items()}
+        results[f"ms_per_frame_{quality}"] = float(np.mean(list(per_cam.values())))
+        results[f"three_camera_steps_per_s_{quality}"] = _steps_per_second(env, camera_steps)
+        env.close()
+    results["camera_size"] = size
+    return results
+
+
+def format_perf(results):
+    size = results["camera_size"]
+    return "\n".join([
+        "| figure | value | goal |",
+        "|---|---|---|",
+        f"| physics only (no cameras), control steps/s at f_c = 24 Hz | {results['physics_only_steps_per_s']:.0f} | >= 240 |",
+        f"| one {size}x{size} camera frame, fast render settings | {results['ms_per_frame_fast']:.1f} ms | |",
+        f"| one {size}x{size} camera frame, default render settings | {results['ms_per_frame_default']:.1f} ms | |",
+        f"| three {size}x{size} cameras, control steps/s, fast settings | {results['three_camera_steps_per_s_fast']:.1f} | >= 24 |",
+        f"| three {size}x{size} cameras, control steps/s, default settings | {results['three_camera_steps_per_s_default']:.1f} | |",
+    ])
