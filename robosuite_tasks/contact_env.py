@@ -10,7 +10,14 @@ TCP pose and gripper width.
 Subclasses follow robosuite's order: `__init__` knobs, `_load_model` (call super, then add
 objects through `_task_objects()`), `_setup_references`, `_setup_observables`, `_reset_internal`,
 `reward`, `_check_success`, and extend `evaluate()`, the one per-step dict that success checks,
-labels and metrics read.
+labels and metrics read. Task hooks: `_reset_task()` (place objects, set the start pose; runs before
+the controller and the F/T history are reset), `_perceived_object_state()` (what a camera-based
+pose estimate would give, with this episode's perception error), `task_geometry()` (the true
+geometry the labeller reads) and `_physics_substep()` (per-substep task physics, e.g. a detent).
+
+Observation modes. `obs_mode="image"`: the three cameras. `obs_mode="state"`: no cameras; instead
+`object_state`, the perceived object poses, with a perception error drawn once per episode
+(default sigma 2.5 mm in position, 2 deg in angle, `perception_noise`) and no hidden quantities.
 """
 
 from collections import OrderedDict
@@ -40,6 +47,9 @@ PHYSICS_TIMESTEP = 1.0 / 480.0  # divides 1/24 s exactly: 20 substeps per contro
 ACTION_DIM = 8  # position (3) + quaternion xyzw (4) + gripper width (1)
 SUPPORTED_ROBOTS = ("Rizon4s",)
 WORKSPACE_RADIUS = 2.0  # m from the robot base: a target beyond is a unit error, not a pose
+OBS_MODES = ("image", "state")
+# Per-episode perception error of the state observation: (position m, angle rad), one sigma.
+DEFAULT_PERCEPTION_NOISE = (0.0025, np.deg2rad(2.0))
 
 TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
 TABLE_TOP_Z = 0.8
@@ -60,25 +70,30 @@ class ContactRichEnv(ManipulationEnv):
 
     Args:
         robots: must be "Rizon4s".
-        camera_names: subset of ("wrist", "left", "right"); empty for no image observations.
+        obs_mode: "image" (cameras) or "state" (perceived object state, no cameras).
+        camera_names: subset of ("wrist", "left", "right"); default: all three in image mode, none in
+            state mode.
         camera_size: image height = width in pixels (default 84), or (height, width).
         stiffness: Cartesian stiffness in the TCP frame, [N/m]*3 + [N*m/rad]*3.
         damping_ratio: zeta of the impedance law.
         wrench_noise_std: (force N, torque N*m) white noise of each F/T sample.
         render_quality: "fast" (no shadows, reflections, multisampling) or "default".
         horizon: episode length in control steps.
+        perception_noise: (position m, angle rad) sigma of the per-episode perception error.
         seed: seed of the env's numpy Generator (`self.rng`); `reset(seed=...)` reseeds it.
     """
 
     def __init__(
         self,
         robots="Rizon4s",
-        camera_names=DEFAULT_CAMERAS,
+        obs_mode="image",
+        camera_names=None,
         camera_size=DEFAULT_CAMERA_SIZE,
         stiffness=DEFAULT_STIFFNESS,
         damping_ratio=1.0,
         wrench_noise_std=(0.05, 0.002),
         render_quality="fast",
+        perception_noise=DEFAULT_PERCEPTION_NOISE,
         horizon=480,
         ignore_done=False,
         has_renderer=False,
@@ -97,7 +112,16 @@ class ContactRichEnv(ManipulationEnv):
             )
         if render_quality not in ("fast", "default"):
             raise ValueError(f"render_quality={render_quality!r}: expected 'fast' or 'default'")
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"obs_mode={obs_mode!r}: expected one of {OBS_MODES}")
+        self.obs_mode = obs_mode
+        if camera_names is None:
+            camera_names = DEFAULT_CAMERAS if obs_mode == "image" else ()
         self.public_camera_names = validate_camera_names(camera_names)
+        noise = np.asarray(perception_noise, dtype=np.float64)
+        if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
+            raise ValueError(f"perception_noise={perception_noise!r}: expected (position m, angle rad) >= 0")
+        self.perception_noise = noise
         if isinstance(camera_size, (int, np.integer)):
             camera_size = (int(camera_size), int(camera_size))
         if len(camera_size) != 2 or min(camera_size) < 8:
@@ -212,6 +236,13 @@ class ContactRichEnv(ManipulationEnv):
             return np.array([self.gripper_width()])  # (1,) metres
 
         sensors = [wrench, wrench_hist, tcp_pose, gripper_width]
+        if self.obs_mode == "state":
+
+            @sensor(modality="object")
+            def object_state(obs_cache):
+                return self.object_state()  # perceived object poses, this episode's perception error
+
+            sensors.append(object_state)
         for cam in self.public_camera_names:
             sensors.append(self._camera_sensor(cam))
         for s in sensors:
@@ -252,6 +283,8 @@ class ContactRichEnv(ManipulationEnv):
         self.wrench_sensor.rng = self.rng
         self.wrench_sensor.set_payload(0.0)
         self.sim.data.ctrl[self.gripper_actuator_id] = self.gripper_width() / 2.0
+        self.sim.forward()
+        self._reset_task()
         self.sim.forward()
         self.controller.reset()
         # Start from the static reading: the holding torques applied, as on a robot already at rest.
@@ -309,6 +342,7 @@ class ContactRichEnv(ManipulationEnv):
             self.controller.apply(i)
             mujoco.mj_step2(m, d)
             self.wrench_sensor.accumulate()
+            self._physics_substep()
         mujoco.mj_forward(m, d)  # observations see the post-step state, not the last substep's start
         self.wrench_sensor.sample()
         self.cur_time += self.control_timestep
@@ -346,6 +380,63 @@ class ContactRichEnv(ManipulationEnv):
         elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
                   and np.all(np.isfinite(self.wrench_sensor.last))):
             self.termination_reason = f"sim_instability: non-finite state at t={self.cur_time:.3f}s"
+
+    # ------------------------------------------------------------ task hooks
+    def _reset_task(self):
+        """Place objects and set the start configuration (draw randomness from `self.rng`)."""
+
+    def _physics_substep(self):
+        """Task physics evaluated after every physics substep (none in the base scene)."""
+
+    def _perceived_object_state(self):
+        """OrderedDict name -> array of what pose estimation would give this episode (none here)."""
+        return OrderedDict()
+
+    def task_geometry(self):
+        """The episode's true task geometry (dict of floats / lists) read by the labeller and stored with demos."""
+        return {"table_top_z": float(self.table_offset[2])}
+
+    def perception_error(self, n_pos=3, n_ang=1):
+        """One draw of the perception error: (position error (n_pos,), angle error (n_ang,))."""
+        return (self.rng.normal(0.0, self.perception_noise[0], n_pos),
+                self.rng.normal(0.0, self.perception_noise[1], n_ang))
+
+    def perceived_state(self):
+        """The perceived object state as a dict (what experts and the state observation use)."""
+        return self._perceived_object_state()
+
+    def object_state(self):
+        """The perceived object state flattened to one vector (the `object_state` observation)."""
+        parts = [np.atleast_1d(np.asarray(v, dtype=np.float64)).ravel() for v in self._perceived_object_state().values()]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def set_arm_to_tcp_pose(self, pos, quat, iterations=200, tol=1e-5):
+        """Put the arm (kinematically, at rest) where the TCP is at (pos, quat xyzw); damped least squares IK.
+
+        Raises ValueError if the pose is not reached (out of reach or past a joint limit).
+        """
+        m, d = self.sim.model._model, self.sim.data._data
+        target = np.asarray(quat, dtype=np.float64)[[3, 0, 1, 2]]
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        lo, hi = m.jnt_range[self.robots[0]._ref_arm_joint_indexes].T
+        cur, err = np.empty(4), np.zeros(6)
+        for _ in range(iterations):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mju_mat2Quat(cur, d.site_xmat[self.tcp_site_id])
+            err[:3] = np.asarray(pos) - d.site_xpos[self.tcp_site_id]
+            rot_err = np.zeros(3)
+            mujoco.mju_subQuat(rot_err, target, cur)  # TCP frame
+            err[3:] = d.site_xmat[self.tcp_site_id].reshape(3, 3) @ rot_err
+            if np.linalg.norm(err) < tol:
+                break
+            mujoco.mj_jacSite(m, d, jacp, jacr, self.tcp_site_id)
+            jac = np.vstack((jacp[:, self.arm_qvel_idx], jacr[:, self.arm_qvel_idx]))
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), err)
+            d.qpos[self.arm_qpos_idx] = np.clip(d.qpos[self.arm_qpos_idx] + dq, lo, hi)
+        else:
+            raise ValueError(f"TCP pose {np.round(pos, 4)}, {np.round(quat, 4)} is not reachable (residual {np.linalg.norm(err):.2e})")
+        d.qvel[self.arm_qvel_idx] = 0.0
+        mujoco.mj_forward(m, d)
 
     # ------------------------------------------------------------- task API
     def gripper_width(self):

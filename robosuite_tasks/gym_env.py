@@ -67,10 +67,16 @@ class ContactRichGymEnv(gym.Env):
         self.env.close()
 
 
+def register_gym_env(gym_id, env_name, **env_kwargs):
+    """Register `phaforce_bench/<gym_id>` for the robosuite env `env_name` (idempotent)."""
+    GYM_ENVS[gym_id] = env_name
+    full_id = f"{GYM_NAMESPACE}/{gym_id}"
+    if full_id not in gym.registry:
+        gym.register(id=full_id, entry_point="robosuite_tasks.gym_env:ContactRichGymEnv",
+                     kwargs={"env_name": env_name, **env_kwargs})
+
+
 def register_gym_envs():
     """Register every entry of GYM_ENVS under the `phaforce_bench/` namespace (idempotent)."""
-    for gym_id, env_name in GYM_ENVS.items():
-        full_id = f"{GYM_NAMESPACE}/{gym_id}"
-        if full_id not in gym.registry:
-            gym.register(id=full_id, entry_point="robosuite_tasks.gym_env:ContactRichGymEnv",
-                         kwargs={"env_name": env_name})
+    for gym_id, env_name in list(GYM_ENVS.items()):
+        register_gym_env(gym_id, env_name)

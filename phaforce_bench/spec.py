@@ -1,0 +1,178 @@
+"""The task declaration: one `TaskSpec` per task, read by the labeller, the Fast corrector, the tables and the docs.
+
+A TaskSpec holds the task's ordered phases; each phase its corrective subspace B_k (a binary mask
+over the channels x y z roll pitch yaw of the TCP frame; phases not force-critical have none) and
+its physical-prior teacher delta_xi*_{t,k} (paper Sec. III-D); plus the labelling function, the
+scripted expert and the per-episode metrics.
+
+Sign convention of the teachers. Our wrench is the external wrench on the tool in the TCP frame, so
+a tool pressed onto a surface reads F_z = -F_n (the paper's convention). The paper writes the search
+teacher as -alpha F and the wiping teacher as alpha_z (F_z* - F_z); with F_z = -F_n and a TCP z axis
+pointing into the surface those move the tool *further* into the contact (over-pressing makes
+F_z* - F_z > 0, i.e. a step along +z, into the board): positive feedback. The paper's forms hold for
+the wrench the robot applies (the negative of ours). We therefore write every teacher as compliance
+along the measured external wrench, which is the paper's teacher with the wrench sign of the applied
+force: delta_xi*_i = alpha_i w_i on comply channels, and alpha_z (F_z - F_z*) when tracking a
+target force. Tests check that the teacher relieves over-pressure and lateral load.
+"""
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")  # c_t / delta_xi channels, TCP frame
+ALPHA_XYZ = 5e-5  # alpha_x = alpha_y = alpha_z, m/N per control step
+ALPHA_RPY = 3e-2  # alpha_roll = alpha_pitch = alpha_yaw, rad/(N*m) per control step
+ALPHA = np.array([ALPHA_XYZ] * 3 + [ALPHA_RPY] * 3)
+WIPING_FZ_TARGET = -12.0  # F_z* (N): F_n* = 12 N under F_z = -F_n
+
+
+def channel_mask(channels) -> np.ndarray:
+    """Binary mask m_k (6,) over CHANNELS; unknown channel names are an error."""
+    unknown = [c for c in channels if c not in CHANNELS]
+    if unknown:
+        raise ValueError(f"unknown corrective channel(s) {unknown}: expected a subset of {CHANNELS}")
+    return np.array([1.0 if c in channels else 0.0 for c in CHANNELS])
+
+
+def comply_teacher(channels, alpha=ALPHA):
+    """delta_xi*_i = alpha_i w_i on `channels`: yield along the external force/torque (relieves load)."""
+    mask = channel_mask(channels)
+
+    def teacher(wrench):
+        return mask * alpha * np.asarray(wrench, dtype=np.float64)
+
+    teacher.__doc__ = f"comply along {tuple(channels)}"
+    return teacher
+
+
+def force_tracking_teacher(fz_target, comply_channels=(), alpha=ALPHA):
+    """delta_xi*_z = alpha_z (F_z - F_z*) (track the normal force), plus compliance on `comply_channels`."""
+    comply = comply_teacher(comply_channels, alpha) if comply_channels else None
+
+    def teacher(wrench):
+        w = np.asarray(wrench, dtype=np.float64)
+        out = comply(w) if comply else np.zeros(6)
+        out[2] = alpha[2] * (w[2] - fz_target)
+        return out
+
+    teacher.__doc__ = f"track F_z* = {fz_target} N" + (f", comply along {tuple(comply_channels)}" if comply_channels else "")
+    return teacher
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One task phase k: its name, corrective subspace B_k = diag(m_k) and teacher delta_xi*_{t,k}."""
+
+    name: str
+    subspace: tuple = ()  # activated channels of B_k; empty = no Fast correction in this phase
+    teacher: Optional[Callable[[np.ndarray], np.ndarray]] = None  # wrench (6,) -> delta_xi* (6,)
+
+    def __post_init__(self):
+        channel_mask(self.subspace)  # validates names
+        if self.subspace and self.teacher is None:
+            raise ValueError(f"phase {self.name!r} has a corrective subspace {self.subspace} but no teacher")
+
+    @property
+    def mask(self) -> np.ndarray:
+        return channel_mask(self.subspace)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Everything the benchmark knows about one task, in one place.
+
+    Args:
+        name: CLI name (e.g. "usb").
+        env_name: robosuite environment class name (e.g. "USBPlugIn").
+        phases: ordered phases; the phase label is an index into this tuple.
+        labeller: (signals, geometry) -> (contact (T,) int, phase (T,) int), from recorded signals only
+            (`signals`: dict of per-step arrays wrench (T,6), tcp_pose (T,7), gripper_width (T,1);
+            `geometry`: the episode's task geometry dict, as stored in the dataset).
+        expert: (env, rng) -> scripted expert with reset(obs), act(obs) -> action (8,), `phase` (name)
+            and `done` (bool).
+        horizon: episode length in control steps.
+        env_kwargs: keyword arguments of the environment that define this task variant.
+        metrics: names of the per-episode metrics `episode_metrics` returns.
+        episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
+        gym_id: Gymnasium id under the phaforce_bench/ namespace.
+        description: one line for tables and docs.
+    """
+
+    name: str
+    env_name: str
+    phases: tuple
+    labeller: Callable
+    expert: Callable
+    horizon: int
+    env_kwargs: dict = field(default_factory=dict)
+    metrics: tuple = ()
+    episode_metrics: Optional[Callable] = None
+    gym_id: str = ""
+    description: str = ""
+
+    @property
+    def phase_names(self):
+        return tuple(p.name for p in self.phases)
+
+    @property
+    def num_phases(self):  # K
+        return len(self.phases)
+
+    def phase_index(self, name):
+        try:
+            return self.phase_names.index(name)
+        except ValueError:
+            raise ValueError(f"task {self.name!r} has no phase {name!r}; its phases are {self.phase_names}") from None
+
+    def subspace_masks(self) -> np.ndarray:
+        """(K, 6): row k is m_k, the diagonal of B_k."""
+        return np.stack([p.mask for p in self.phases])
+
+    def teacher_targets(self, wrench) -> np.ndarray:
+        """(K, 6): row k is delta_xi*_{t,k} for this wrench (zeros where a phase has no teacher)."""
+        return np.stack([p.teacher(wrench) if p.teacher else np.zeros(6) for p in self.phases])
+
+    def mixed_teacher(self, wrench, phase_belief, contact_prob) -> np.ndarray:
+        """delta_xi*_t = p_t^c sum_k p_t^(k) delta_xi*_{t,k}  (paper Eq. fast_teacher_mix), (6,)."""
+        belief = np.asarray(phase_belief, dtype=np.float64)
+        return float(contact_prob) * belief @ self.teacher_targets(wrench)
+
+    def route(self, channel_residual, phase_belief, contact_prob) -> np.ndarray:
+        """delta_xi_t = p_t^c (sum_k p_t^(k) B_k) c_t  (paper Eq. fast_delta_xi), (6,)."""
+        belief = np.asarray(phase_belief, dtype=np.float64)
+        return float(contact_prob) * (belief @ self.subspace_masks()) * np.asarray(channel_residual)
+
+    def one_hot(self, phase) -> np.ndarray:
+        """Phase belief that is certain of `phase` (name or index): (K,)."""
+        k = self.phase_index(phase) if isinstance(phase, str) else int(phase)
+        out = np.zeros(self.num_phases)
+        out[k] = 1.0
+        return out
+
+
+_TASKS = {}
+
+
+def register_task(spec: TaskSpec) -> TaskSpec:
+    """Add a declaration to the registry (the CLI's task names); re-registering the same name replaces it."""
+    if not isinstance(spec, TaskSpec):
+        raise TypeError(f"register_task expects a TaskSpec, got {type(spec).__name__}")
+    _TASKS[spec.name] = spec
+    return spec
+
+
+def get_task(name) -> TaskSpec:
+    """The declaration of a task by CLI name; a clear error listing the known names otherwise."""
+    import robosuite_tasks  # noqa: F401  (the task modules register their declarations on import)
+
+    if name not in _TASKS:
+        raise ValueError(f"unknown task {name!r}: expected one of {sorted(_TASKS)}")
+    return _TASKS[name]
+
+
+def task_names():
+    import robosuite_tasks  # noqa: F401
+
+    return sorted(_TASKS)

@@ -1,0 +1,1 @@
+"""Scripted, force-aware experts: one per task."""
