@@ -1,13 +1,16 @@
 """The `phaforce-bench` command line.
 
+    phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5 [--obs state|image] [--seed S] [--workers N]
     phaforce-bench perf      [--out results/perf.json]
     phaforce-bench snapshot  [--out docs/images] [--size 256] [--env ContactRichEnv]
 
-Later issues add collect, train, eval and run.
+Later issues add train, eval and run.
 """
 
 import argparse
 import datetime
+import importlib
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -30,6 +33,18 @@ def _cmd_perf(args):
     if args.out:
         atomic_write_json(args.out, record)
         print(f"\nwrote {args.out}")
+
+
+def _cmd_collect(args):
+    from phaforce_bench.collect import collect
+
+    if args.imports:
+        sys.path.insert(0, os.getcwd())  # like `python -m`: modules of the current checkout
+    for module in args.imports:
+        importlib.import_module(module)
+    overrides = {"camera_size": args.camera_size} if args.obs == "image" else {}
+    collect(args.task, args.episodes, args.out, obs_mode=args.obs, seed=args.seed, workers=args.workers,
+            keep_failures=args.keep_failures, env_overrides=overrides)
 
 
 def _cmd_snapshot(args):
@@ -56,6 +71,19 @@ def build_parser():
     parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
+    p = sub.add_parser("collect", help="scripted-expert demonstrations of a task, labelled, into one HDF5 file")
+    p.add_argument("--task", required=True, help="charger, usb, drawer, wipe-id, wipe-ood (or a registered task)")
+    p.add_argument("--episodes", type=int, default=80, help="demonstrations to keep (default 80, as in the paper)")
+    p.add_argument("--out", required=True, help="dataset file, e.g. data/usb.hdf5 (rerun to resume)")
+    p.add_argument("--obs", choices=("state", "image"), default="state")
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed S + i")
+    p.add_argument("--workers", type=int, default=1, help="spawned worker processes")
+    p.add_argument("--keep-failures", action="store_true", help="keep episodes 0..N-1 whatever their outcome")
+    p.add_argument("--camera-size", type=int, default=84, help="image size in image mode")
+    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="import MODULE first (registers tasks defined outside this package)")
+    p.set_defaults(func=_cmd_collect)
+
     p = sub.add_parser("perf", help="measure simulation and rendering speed")
     p.add_argument("--physics-steps", type=int, default=960)
     p.add_argument("--camera-steps", type=int, default=240)
@@ -77,7 +105,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, FileNotFoundError, ModuleNotFoundError) as e:
         # Bad input: say what was wrong, without a traceback from deep inside a library.
         print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
         return 2

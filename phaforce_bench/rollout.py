@@ -20,6 +20,7 @@ class Episode:
     success: bool
     termination_reason: str
     geometry: dict = field(default_factory=dict)  # the episode's true task geometry
+    states: np.ndarray = None  # (T, S) MuJoCo state from which obs_t was computed (robomimic "states")
 
     @property
     def length(self):
@@ -33,17 +34,20 @@ def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_st
     expert = spec.expert(env, rng)
     expert.reset(obs)
     geometry = env.task_geometry()
-    keys = list(SIGNAL_KEYS) + (["object_state"] if "object_state" in obs else [])
+    keys = list(SIGNAL_KEYS) + ["object_state"]
     cams = [k for k in obs if k.endswith("_image")] if record_images else []
     signals = {k: [] for k in keys}
     images = {k: [] for k in cams}
-    actions, evaluations, phases = [], [], []
+    actions, evaluations, phases, states = [], [], [], []
     reason = "horizon"
     limit = max_steps or spec.horizon
     for _ in range(limit):
         action = expert.act(obs)
+        # The perceived object state is kept in both modes (image-mode obs do not carry it).
+        obs.setdefault("object_state", env.object_state())
         for k in keys:
             signals[k].append(np.array(obs[k], dtype=np.float64))
+        states.append(env.sim.get_state().flatten())
         for k in cams:
             images[k].append(obs[k])
         phases.append(spec.phase_index(expert.phase))
@@ -69,6 +73,7 @@ def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_st
         success=success,
         termination_reason=reason,
         geometry=geometry,
+        states=np.stack(states),
     )
 
 

@@ -16,6 +16,7 @@ force: delta_xi*_i = alpha_i w_i on comply channels, and alpha_z (F_z - F_z*) wh
 target force. Tests check that the teacher relieves over-pressure and lateral load.
 """
 
+import sys
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -144,6 +145,16 @@ class TaskSpec:
         belief = np.asarray(phase_belief, dtype=np.float64)
         return float(contact_prob) * (belief @ self.subspace_masks()) * np.asarray(channel_residual)
 
+    def make_env(self, obs_mode="state", **overrides):
+        """The task's robosuite environment (Rizon 4s, its env_kwargs, its horizon) in `obs_mode`."""
+        import robosuite
+
+        import robosuite_tasks  # noqa: F401
+
+        kwargs = {"robots": "Rizon4s", "obs_mode": obs_mode, "horizon": self.horizon, **self.env_kwargs}
+        kwargs.update(overrides)
+        return robosuite.make(self.env_name, **kwargs)
+
     def one_hot(self, phase) -> np.ndarray:
         """Phase belief that is certain of `phase` (name or index): (K,)."""
         k = self.phase_index(phase) if isinstance(phase, str) else int(phase)
@@ -153,6 +164,7 @@ class TaskSpec:
 
 
 _TASKS = {}
+_TASK_MODULES = {}  # task name -> module that registered it (imported again in spawned workers)
 
 
 def register_task(spec: TaskSpec) -> TaskSpec:
@@ -160,7 +172,14 @@ def register_task(spec: TaskSpec) -> TaskSpec:
     if not isinstance(spec, TaskSpec):
         raise TypeError(f"register_task expects a TaskSpec, got {type(spec).__name__}")
     _TASKS[spec.name] = spec
+    _TASK_MODULES[spec.name] = sys._getframe(1).f_globals.get("__name__", "")
     return spec
+
+
+def task_module(name) -> str:
+    """The module whose import registers task `name` (workers import it before get_task)."""
+    get_task(name)
+    return _TASK_MODULES[name]
 
 
 def get_task(name) -> TaskSpec:

@@ -1,0 +1,109 @@
+"""The task declaration and the Fast residual machinery every method shares (paper Sec. III-D)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import robosuite
+
+from phaforce_bench.fast import ResidualIntegrator, compose_residual
+from phaforce_bench.geometry import pose_to_mat, quat_to_mat, twist_to_pose_increment
+from phaforce_bench.rollout import rollout_expert
+from phaforce_bench.spec import (
+    ALPHA_RPY, ALPHA_XYZ, CHANNELS, Phase, comply_teacher, force_tracking_teacher, get_task, task_names,
+)
+from tests import tiny_task
+
+
+def test_adding_a_task_is_one_env_one_declaration_one_expert():
+    """tests/tiny_task.py is the whole recipe of docs/adding_a_task.md, and everything picks it up."""
+    assert "table-press" in task_names()
+    spec = get_task("table-press")
+    env = robosuite.make("TablePress", robots="Rizon4s", obs_mode="state")
+    assert env.reset(seed=0)["object_state"].shape == (3,)
+    genv = gym.make("phaforce_bench/TablePress-v0", obs_mode="state")
+    obs, _ = genv.reset(seed=0)
+    assert "object_state" in obs
+    episode = rollout_expert(spec.make_env("state"), spec, seed=2)
+    assert episode.success
+    np.testing.assert_array_equal(spec.subspace_masks(), [[0] * 6, [0, 0, 1, 0, 0, 0], [0] * 6])
+
+
+def test_paper_teacher_gains():
+    assert ALPHA_XYZ == 5e-5 and ALPHA_RPY == 3e-2
+    assert CHANNELS == ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def test_forbidden_channels_of_a_phase_receive_no_correction():
+    spec = tiny_task.SPEC
+    c = np.arange(1.0, 7.0)  # a raw channel residual c_t in every channel
+    belief = spec.one_hot("press")
+    routed = spec.route(c, belief, contact_prob=1.0)
+    np.testing.assert_array_equal(routed, [0, 0, 3.0, 0, 0, 0])
+
+
+def test_routing_is_a_phase_belief_mixture_of_masks_gated_by_contact():
+    """delta_xi_t = p_c (sum_k p_k B_k) c_t."""
+    spec = tiny_task.SPEC
+    c = np.ones(6)
+    belief = np.array([0.5, 0.25, 0.25])
+    np.testing.assert_allclose(spec.route(c, belief, contact_prob=0.8), 0.8 * 0.25 * np.eye(6)[2])
+    np.testing.assert_array_equal(spec.route(c, belief, contact_prob=0.0), np.zeros(6))
+
+
+def test_the_mixed_teacher_is_the_belief_weighted_phase_teachers_gated_by_contact():
+    spec = tiny_task.SPEC
+    wrench = np.array([1.0, 2.0, -20.0, 0.1, 0.2, 0.3])
+    belief = np.array([0.2, 0.7, 0.1])
+    expected = 0.6 * 0.7 * ALPHA_XYZ * (-20.0 - -10.0) * np.eye(6)[2]
+    np.testing.assert_allclose(spec.mixed_teacher(wrench, belief, contact_prob=0.6), expected)
+
+
+def test_a_force_tracking_teacher_relieves_over_pressure():
+    """Over-pressing (F_z = -30 N against a -12 N target) steps the tool out of the surface (-z_TCP)."""
+    teacher = force_tracking_teacher(-12.0)
+    assert teacher([0, 0, -30.0, 0, 0, 0])[2] < 0
+    assert teacher([0, 0, -5.0, 0, 0, 0])[2] > 0
+    np.testing.assert_array_equal(teacher([3.0, 4.0, -12.0, 1.0, 1.0, 1.0]), np.zeros(6))
+
+
+def test_a_comply_teacher_yields_along_the_external_wrench_in_its_channels_only():
+    teacher = comply_teacher(("x", "y", "yaw"))
+    out = teacher([2.0, -4.0, -10.0, 0.5, 0.5, 0.2])
+    np.testing.assert_allclose(out, [2.0 * ALPHA_XYZ, -4.0 * ALPHA_XYZ, 0, 0, 0, 0.2 * ALPHA_RPY])
+
+
+def test_bad_declarations_are_rejected():
+    with pytest.raises(ValueError, match="unknown corrective channel"):
+        Phase("search", ("x", "twist"), comply_teacher(("x",)))
+    with pytest.raises(ValueError, match="no teacher"):
+        Phase("search", ("x",))
+    with pytest.raises(ValueError, match="no phase 'insert'"):
+        tiny_task.SPEC.phase_index("insert")
+
+
+def test_the_executed_pose_is_the_slow_pose_composed_with_the_fast_offset_in_the_tcp_frame():
+    """T_t = T_slow o Delta T_fast."""
+    slow = np.array([0.1, 0.2, 0.9, 1.0, 0.0, 0.0, 0.0, 0.05])  # pointing down
+    offset = np.array([0.0, 0.0, 0.01, 0.0, 0.0, 0.1])
+    executed = compose_residual(slow, offset)
+    expected = pose_to_mat(slow[:3], slow[3:7]) @ twist_to_pose_increment(offset)
+    np.testing.assert_allclose(executed[:3], expected[:3, 3])
+    np.testing.assert_allclose(quat_to_mat(executed[3:7]), expected[:3, :3], atol=1e-12)
+    assert executed[2] == pytest.approx(0.89)  # +z of a downward tool is down in the world
+    assert executed[7] == 0.05
+
+
+def test_the_residual_integrator_integrates_with_a_leak_and_is_bounded():
+    integ = ResidualIntegrator(leak=0.9)
+    for _ in range(200):
+        off = integ.update([1e-3, 0, 0, 0, 0, 0])
+    assert off[0] == pytest.approx(1e-3 / (1 - 0.9), rel=1e-6)  # steady state delta / (1 - lambda)
+    for _ in range(200):
+        off = integ.update(np.zeros(6))
+    assert abs(off[0]) < 1e-9  # decays back to the slow plan
+    big = ResidualIntegrator()
+    for _ in range(1000):
+        off = big.update([0.01, 0.01, 0, 0.1, 0, 0])
+    assert np.linalg.norm(off[:3]) == pytest.approx(0.05) and np.linalg.norm(off[3:]) == pytest.approx(0.35)
+    with pytest.raises(ValueError, match="fast residual"):
+        big.update([np.nan] * 6)
