@@ -104,7 +104,8 @@ def test_spawned_workers_produce_the_same_episodes(tmp_path):
             np.testing.assert_array_equal(a[f"data/{k}/actions"][()], b[f"data/{k}/actions"][()])
 
 
-def test_a_simulation_instability_is_a_recorded_failure_not_a_crash(tmp_path):
+def test_a_simulation_instability_is_a_recorded_failure_not_a_crash(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning log (MUJOCO_LOG.TXT) to the cwd
     class UnstableExpert(tiny_task.TablePressExpert):
         def _act(self, obs):
             if self.t == 5:

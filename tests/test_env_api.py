@@ -57,7 +57,8 @@ def test_the_episode_ends_at_the_horizon_and_refuses_further_steps():
         env.step(a)
 
 
-def test_a_simulation_instability_ends_the_episode_with_a_recorded_reason(env):
+def test_a_simulation_instability_ends_the_episode_with_a_recorded_reason(env, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning log (MUJOCO_LOG.TXT) to the cwd
     env.reset(seed=0)
     a = hold_action(env)
     env.sim.data.qvel[env.arm_qvel_idx[3]] = np.nan
