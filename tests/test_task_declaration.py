@@ -107,3 +107,12 @@ def test_the_residual_integrator_integrates_with_a_leak_and_is_bounded():
     assert np.linalg.norm(off[:3]) == pytest.approx(0.05) and np.linalg.norm(off[3:]) == pytest.approx(0.35)
     with pytest.raises(ValueError, match="fast residual"):
         big.update([np.nan] * 6)
+
+
+def test_wilson_interval_matches_the_textbook_value():
+    from phaforce_bench.stats import format_rate, wilson_interval
+
+    lo, hi = wilson_interval(17, 20)
+    assert lo == pytest.approx(0.6396, abs=1e-3) and hi == pytest.approx(0.9476, abs=1e-3)
+    assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
+    assert format_rate(17, 20) == "85 % [64, 95] (17/20)"
