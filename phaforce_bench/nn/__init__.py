@@ -1,0 +1,1 @@
+"""Network components shared by every method: visual encoder, force encoder, diffusion U-Net, normalizer."""

@@ -1,0 +1,50 @@
+"""Shapes and structural claims of the shared network components."""
+
+import torch
+
+from phaforce_bench.nn.force import ForceEncoder
+from phaforce_bench.nn.unet1d import ConditionalUnet1D
+from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder, crop
+
+
+def test_force_encoder_returns_per_step_tokens_and_a_pooled_embedding():
+    enc = ForceEncoder(d_token=1536, d_pooled=256)
+    tokens, pooled = enc(torch.randn(2, 36, 6))
+    assert tokens.shape == (2, 36, 1536) and pooled.shape == (2, 256)
+    assert enc.receptive_field >= 36  # the newest token sees the whole H_w window
+
+
+def test_force_tokens_never_see_their_own_future():
+    enc = ForceEncoder(d_token=32, d_pooled=8).eval()
+    w = torch.randn(1, 36, 6)
+    w2 = w.clone()
+    w2[:, 20:] += 5.0  # change only samples from step 20 on
+    t1, _ = enc(w)
+    t2, _ = enc(w2)
+    assert torch.allclose(t1[:, :20], t2[:, :20])
+    assert not torch.allclose(t1[:, 20:], t2[:, 20:])
+
+
+def test_three_views_give_the_paper_visual_token_size():
+    enc = MultiViewEncoder(("wrist", "left", "right"), width=8).eval()
+    images = {v: torch.randint(0, 255, (2, 84, 84, 3), dtype=torch.uint8) for v in enc.views}
+    assert enc.out_dim == 3 * 64 and enc(images).shape == (2, 3 * 64)
+    assert MultiViewEncoder(("wrist", "left", "right")).out_dim == 1536  # d = 3 x 512
+
+
+def test_train_crops_randomly_and_eval_crops_the_centre():
+    x = torch.arange(84 * 84, dtype=torch.float32).reshape(1, 1, 84, 84)
+    assert crop(x, 0.9, train=False).shape == (1, 1, 76, 76)
+    assert torch.equal(crop(x, 0.9, train=False), x[:, :, 4:80, 4:80])
+    torch.manual_seed(0)
+    assert len({crop(x, 0.9, train=True)[0, 0, 0, 0].item() for _ in range(20)}) > 1
+
+
+def test_state_encoder_gives_a_token_of_the_same_size():
+    assert StateEncoder(9, 1536)(torch.randn(4, 9)).shape == (4, 1536)
+
+
+def test_unet_predicts_noise_of_the_action_chunk_shape():
+    net = ConditionalUnet1D(action_dim=10, global_cond_dim=64, down_dims=(32, 64, 128))
+    out = net(torch.randn(3, 16, 10), torch.tensor([7]), torch.randn(3, 64))
+    assert out.shape == (3, 16, 10)
