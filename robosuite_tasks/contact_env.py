@@ -422,6 +422,7 @@ class ContactRichEnv(ManipulationEnv):
         cur, err = np.empty(4), np.zeros(6)
         for _ in range(iterations):
             mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)  # mj_jacSite reads the com-based quantities: refresh them too
             mujoco.mju_mat2Quat(cur, d.site_xmat[self.tcp_site_id])
             err[:3] = np.asarray(pos) - d.site_xpos[self.tcp_site_id]
             rot_err = np.zeros(3)
