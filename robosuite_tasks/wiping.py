@@ -18,11 +18,15 @@ from robosuite_tasks.gym_env import register_gym_env
 
 # ---------------------------------------------------------------- geometry (m, rad)
 SPONGE_HALF_SIZE = (0.04, 0.025, 0.015)  # 8 x 5 x 3 cm; its 5 cm side lies along the fingers' closing axis
-SPONGE_DENSITY = 150.0  # kg/m^3: 18 g, a weight (0.18 N) far below the 2 N contact threshold
-SPONGE_FRICTION = (1.2, 0.02, 0.001)  # used against the pads and the table (the sponge has priority)
-# Soft contact (20 ms time constant, low impedance): the sponge gives a few mm under the grip and the board.
-SPONGE_SOLREF = (0.02, 1.0)
-SPONGE_SOLIMP = (0.5, 0.9, 0.006)
+SPONGE_DENSITY = 150.0  # kg/m^3: 18 g; its 0.18 N weight, far below the 2 N contact threshold, is not declared as payload
+# Against the pads and the table the sponge's own contact (priority 1) holds: grip-pad-like, firm.
+SPONGE_FRICTION = (2.0, 0.02, 0.001)
+SPONGE_SOLREF = (0.004, 1.0)
+SPONGE_SOLIMP = (0.95, 0.99, 0.001)
+# Against the board (priority 2) the contact is soft: impedance rising from 0.5 over the first 4 mm,
+# the sponge gives ~2 mm at 5 N, ~3 mm at 18 N and ~3.7 mm at 48 N (a foam that stiffens as it compresses).
+SPONGE_BOARD_SOLREF = (0.01, 1.0)
+SPONGE_BOARD_SOLIMP = (0.5, 0.95, 0.004)
 SPONGE_RGBA = (0.98, 0.78, 0.1, 1.0)
 SPONGE_CENTER = (0.02, 0.17)  # nominal (x, y) on the table, beside the board
 SPONGE_POS_RANGE = 0.02  # +- uniform, per axis
@@ -35,7 +39,11 @@ BOARD_POS_RANGE = 0.02  # +- uniform, per axis
 BOARD_YAW_RANGE = np.deg2rad(5.0)  # +- uniform
 # The board's contact wins against the sponge's: a wiped whiteboard is slippery, the grip is not.
 BOARD_FRICTION = (0.4, 0.005, 0.0001)
-BOARD_RGBA = (0.93, 0.93, 0.95, 1.0)
+# Over-pressing increases friction (paper Sec. IV-B): the sliding coefficient rises linearly from 0.4 at
+# 25 N (the over-pressure bound) to 1.6 at 40 N; a sponge pressed that hard sticks and is torn from the grip.
+OVER_PRESS_FRICTION = 1.6
+FRICTION_RISE_FORCES = (25.0, 40.0)  # N
+BOARD_RGBA = (0.45, 0.62, 0.5, 1.0)  # sage green: distinct from the white table, the blue cells and the yellow sponge
 RISER_RGBA = (0.35, 0.3, 0.25, 1.0)
 OOD_BOARD_RAISE = 0.03  # WipingOOD: the board sits on a 3 cm riser
 MAX_BOARD_RAISE = 0.10
@@ -48,6 +56,7 @@ MARKER_RGBA = (0.1, 0.25, 0.85, 1.0)
 MARKER_REGION_HALF_SIZE = (MARKER_CELLS[0] * MARKER_PITCH / 2, MARKER_CELLS[1] * MARKER_PITCH / 2)
 
 # -------------------------------------------------------------- physics and metrics
+NOSLIP_ITERATIONS = 2
 ERASE_FORCE_THRESHOLD = 3.0  # N: a cell is erased only under a sponge pressed harder than this
 OVER_PRESSURE_FORCE = 25.0  # N, the paper's over-pressure bound
 UNDER_PRESSURE_FORCE = 2.5  # N, the paper's under-pressure bound
@@ -59,7 +68,7 @@ TABLE_CONTACT_Z = TABLE_TOP_Z + 0.002  # sponge bottom below this: still resting
 # --------------------------------------------------------------------- labeller
 LABEL_CONTACT_FORCE = 2.0  # N: -F_z above this over the board is board contact
 LABEL_GRASP_WIDTH_TOL = (0.02, 0.005)  # gripper width within (w_s - 20 mm, w_s + 5 mm): closed on the sponge
-LABEL_LIFT_HEIGHT = 0.03  # m: TCP this far above the sponge's resting centre is "lifted"
+LABEL_LIFT_HEIGHT = 0.03  # m: the TCP this far above the sponge's resting centre has lifted it
 LABEL_BOARD_MARGIN = 0.02  # m beyond the board edge still counts as over the board
 LABEL_MAX_DROPOUT = 24  # control steps (1 s): a shorter loss of contact stays in `wiping`
 
@@ -81,7 +90,8 @@ class Wiping(ContactRichEnv):
     it onto the board and wipes: a cell is erased (drawn invisible, so the cameras see it go) when the
     sponge's footprint covers its centre while the sponge presses on the board with a normal force above
     `erase_force_threshold` (3 N). A light touch erases nothing; too hard a press (F_n > 25 N) counts as
-    over-pressure in the episode metrics.
+    over-pressure in the episode metrics and raises the sponge-board friction (0.4 -> 1.6 at 40 N), so a
+    sponge pressed far too hard sticks to the board and is dragged out of the grip.
 
     Randomisation: board centre +-2 cm per axis and yaw +-5 deg; sponge position +-2 cm per axis and yaw
     +-10 deg; one perception error per episode for each object (sigma 2.5 mm, 2 deg). `board_raise` lifts
@@ -120,25 +130,28 @@ class Wiping(ContactRichEnv):
             solref=SPONGE_SOLREF, solimp=SPONGE_SOLIMP, rgba=SPONGE_RGBA,
         )
         geom = self.sponge.get_obj().find("./geom[@name='sponge_g0']")
-        geom.set("priority", "1")  # the sponge's softness and grip friction apply against pads and table
+        geom.set("priority", "1")  # its firm contact and grip friction apply against the pads and the table
         geom.set("condim", "4")  # torsional friction: the grip resists the sponge turning under drag
         return [self.sponge]
 
     def _load_model(self):
         super()._load_model()
+        # Friction constraints are velocity-level in MuJoCo: under a steady load a held object creeps
+        # (~7 mm over a 10 s wipe here). Two no-slip iterations hold the sponge in the grip.
+        self.model.root.find("option").set("noslip_iterations", str(NOSLIP_ITERATIONS))
         # The board is static: its body pose is set per episode in _reset_task (model.body_pos).
+        # Collision geoms are group 0, which robosuite's cameras hide; each gets a group-1 visual twin.
         board = new_body(name="board", pos=self.board_pos)
-        board.append(new_geom(
-            name="board_plate", type="box", size=(*BOARD_HALF_SIZE, BOARD_THICKNESS / 2),
-            pos=(0, 0, -BOARD_THICKNESS / 2), rgba=BOARD_RGBA, friction=BOARD_FRICTION,
-            solref=SPONGE_SOLREF, solimp=SPONGE_SOLIMP, priority=2, condim=4,
-        ))
+        plate = dict(type="box", size=(*BOARD_HALF_SIZE, BOARD_THICKNESS / 2), pos=(0, 0, -BOARD_THICKNESS / 2),
+                     rgba=BOARD_RGBA)
+        board.append(new_geom(name="board_plate", **plate, friction=BOARD_FRICTION, solref=SPONGE_BOARD_SOLREF,
+                              solimp=SPONGE_BOARD_SOLIMP, priority=2, condim=4))
+        board.append(new_geom(name="board_plate_vis", **plate, contype=0, conaffinity=0, group=1))
         if self.board_raise > 0.0:
-            board.append(new_geom(
-                name="board_riser", type="box", size=(BOARD_HALF_SIZE[0] - 0.01, BOARD_HALF_SIZE[1] - 0.01,
-                                                      self.board_raise / 2),
-                pos=(0, 0, -BOARD_THICKNESS - self.board_raise / 2), rgba=RISER_RGBA,
-            ))
+            riser = dict(type="box", size=(BOARD_HALF_SIZE[0] - 0.01, BOARD_HALF_SIZE[1] - 0.01, self.board_raise / 2),
+                         pos=(0, 0, -BOARD_THICKNESS - self.board_raise / 2), rgba=RISER_RGBA)
+            board.append(new_geom(name="board_riser", **riser))
+            board.append(new_geom(name="board_riser_vis", **riser, contype=0, conaffinity=0, group=1))
         for i, j in np.ndindex(*MARKER_CELLS):
             board.append(new_geom(
                 name=f"board_marker_{i}_{j}", type="box", size=(MARKER_CELL_HALF, MARKER_CELL_HALF, MARKER_THICKNESS / 2),
@@ -180,7 +193,7 @@ class Wiping(ContactRichEnv):
         self._sponge_error = self.perception_error(3, 1)
         self._board_error = self.perception_error(3, 1)
 
-        m, d = self.sim.model._model, self.sim.data._data
+        m = self.sim.model._model
         self.board_pos = np.array((*board_xy, self.board_top_z))
         m.body_pos[self.board_body_id] = self.board_pos
         m.body_quat[self.board_body_id] = yaw_quat_wxyz(self.board_yaw)
@@ -193,6 +206,7 @@ class Wiping(ContactRichEnv):
         self.sim.data.set_joint_qpos(self.sponge.joints[0], np.concatenate((self.sponge_start, yaw_quat_wxyz(sponge_yaw))))
         self.erased[:] = False
         m.geom_rgba[self.marker_geom_ids, 3] = MARKER_RGBA[3]
+        m.geom_friction[self.board_geom_id, 0] = BOARD_FRICTION[0]
         self._force_sum, self._force_count, self._normal_force = 0.0, 0, 0.0
 
     # ---------------------------------------------------------------- physics
@@ -217,6 +231,8 @@ class Wiping(ContactRichEnv):
         self._force_count += 1
         if force > self.erase_force_threshold:
             self._erase_under_sponge()
+        # The next substep's sponge-board contact takes the board's friction (the board has priority).
+        self.sim.model._model.geom_friction[self.board_geom_id, 0] = sliding_friction(force)
 
     def _erase_under_sponge(self):
         """Erase the cells whose centres lie inside the sponge's footprint (its x-y rectangle)."""
@@ -229,14 +245,10 @@ class Wiping(ContactRichEnv):
             self.erased |= new
             self.sim.model._model.geom_rgba[self.marker_geom_ids[new], 3] = 0.0  # the cameras see it erased
 
-    def step(self, action):
-        self._force_sum, self._force_count = 0.0, 0
-        out = super().step(action)
-        return out
-
     def _post_action(self, action):
         # normal_force: the control period's mean over its substeps (like the wrench sample).
         self._normal_force = self._force_sum / max(self._force_count, 1)
+        self._force_sum, self._force_count = 0.0, 0
         return super()._post_action(action)
 
     # -------------------------------------------------------------- perception
@@ -245,8 +257,8 @@ class Wiping(ContactRichEnv):
 
         The board's z is included (a camera sees the board roughly, here within the 2.5 mm perception error):
         the OOD shift still bites, since a policy trained at the demonstration height has only seen
-        z ~ 0.81 and its nominal trajectory, replayed 3 cm higher, over-presses by ~30 N. No hidden quantity
-        (friction, contact softness, masses, cell states) is given.
+        z ~ 0.81, and its nominal trajectory replayed 3 cm higher aims K_z x 3 cm = 30 N deeper. No hidden quantity
+        (friction, contact softness, masses) is given; which cells are erased is seen only in the images.
         """
         d = self.sim.data
         sponge_pos = d.body_xpos[self.sponge_body_id] + self._sponge_error[0]
@@ -297,18 +309,10 @@ class Wiping(ContactRichEnv):
         bottom = p[2] - np.abs(rot[2]) @ np.asarray(SPONGE_HALF_SIZE)
         return local, bottom
 
-    def evaluate(self):
-        """Per-step quantities: every metric, label check and success test reads them from here.
-
-        normal_force: sponge-board normal force F_n (N), mean over the control period's substeps.
-        erased_fraction: erased cells / 48. sponge_grasped: both pads touch the sponge.
-        in_wiping_region: the sponge's centre is over the marked region. sponge_lifted: its lowest point
-        is >= 5 mm above the board top and it is off the table. wiping_score: 1 / 0.5 / 0 (full / partial / none).
-        """
-        out = super().evaluate()
+    def _wipe_quantities(self):
         local, bottom = self._sponge_board_frame()
         erased = float(np.mean(self.erased))
-        out.update(
+        return OrderedDict(
             normal_force=float(self._normal_force),
             erased_fraction=erased,
             sponge_grasped=self._sponge_grasped(),
@@ -316,19 +320,26 @@ class Wiping(ContactRichEnv):
             sponge_lifted=bool(bottom >= self.board_top_z + LIFTED_CLEARANCE and bottom > TABLE_CONTACT_Z),
             wiping_score=wiping_score(erased),
         )
-        out["success"] = bool(out["erased_fraction"] >= SUCCESS_ERASED_FRACTION and out["sponge_grasped"]
-                              and out["sponge_lifted"])
+
+    def evaluate(self):
+        """Per-step quantities: every metric, label check and success test reads them from here.
+
+        normal_force: sponge-board normal force F_n (N), mean over the control period's substeps.
+        erased_fraction: erased cells / 48. sponge_grasped: both pads touch the sponge.
+        in_wiping_region: the sponge's centre is over the marked region. sponge_lifted: its lowest point
+        is >= 5 mm above the board top (and off the table). wiping_score: 1 / 0.5 / 0 (full / partial / none).
+        """
+        out = super().evaluate()
+        out.update(self._wipe_quantities())
         return out
 
     def reward(self, action=None):
         return float(self._check_success())
 
     def _check_success(self):
-        if not hasattr(self, "erased"):
-            return False
-        local, bottom = self._sponge_board_frame()
-        return bool(np.mean(self.erased) >= SUCCESS_ERASED_FRACTION and self._sponge_grasped()
-                    and bottom >= self.board_top_z + LIFTED_CLEARANCE and bottom > TABLE_CONTACT_Z)
+        """At least half the cells erased, the sponge still held and lifted clear of the board: the wipe is done."""
+        q = self._wipe_quantities()
+        return bool(q["erased_fraction"] >= SUCCESS_ERASED_FRACTION and q["sponge_grasped"] and q["sponge_lifted"])
 
 
 class WipingOOD(Wiping):
@@ -338,6 +349,13 @@ class WipingOOD(Wiping):
         super().__init__(board_raise=board_raise, **kwargs)
 
 
+def sliding_friction(normal_force):
+    """Sponge-board sliding friction coefficient at a normal force (N): 0.4 up to 25 N, rising to 1.6 at 40 N."""
+    lo, hi = FRICTION_RISE_FORCES
+    rise = min(max((normal_force - lo) / (hi - lo), 0.0), 1.0)
+    return BOARD_FRICTION[0] + (OVER_PRESS_FRICTION - BOARD_FRICTION[0]) * rise
+
+
 def wiping_score(erased_fraction):
     """The paper's wiping score: 1 fully wiped (>= 95 %), 0.5 partially (>= 50 %), 0 otherwise."""
     if erased_fraction >= FULL_WIPE_FRACTION:
@@ -345,3 +363,137 @@ def wiping_score(erased_fraction):
     if erased_fraction >= SUCCESS_ERASED_FRACTION:
         return 0.5
     return 0.0
+
+
+# ------------------------------------------------------------------------ labeller
+def _segments(mask):
+    """(start, stop) index pairs of the runs of True in a boolean array."""
+    padded = np.concatenate(([False], np.asarray(mask, dtype=bool), [False]))
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def label_wiping(signals, geometry):
+    """Contact and phase labels of a wiping episode from recorded signals and the task geometry only.
+
+    contact: the sponge presses on the board: -F_z > 2 N while the TCP is over the board (its x-y in the
+    board frame within the plate, 2 cm margin). Phase: `pick` until the gripper has closed to about the
+    sponge's width (within -20 / +5 mm) with the TCP 3 cm above the sponge's resting centre; then
+    `approach`; `wiping` over each stretch of contact, bridging dropouts shorter than 1 s; `done` after
+    the last contact ends (a longer dropout followed by new contact is a re-approach).
+
+    Args:
+        signals: wrench (T, 6), tcp_pose (T, 7), gripper_width (T, 1).
+        geometry: the episode's `task_geometry()` dict.
+    Returns:
+        contact (T,) int in {0, 1}, phase (T,) int indices into ("pick", "approach", "wiping", "done").
+    """
+    wrench = np.asarray(signals["wrench"], dtype=np.float64)
+    tcp = np.asarray(signals["tcp_pose"], dtype=np.float64)
+    width = np.asarray(signals["gripper_width"], dtype=np.float64).reshape(-1)
+    T = len(wrench)
+    c, s = np.cos(geometry["board_yaw"]), np.sin(geometry["board_yaw"])
+    d = tcp[:, :2] - np.asarray(geometry["board_pos"][:2])
+    local = np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+    over_board = np.all(np.abs(local) <= np.asarray(geometry["board_half_size"]) + LABEL_BOARD_MARGIN, axis=1)
+    contact = (-wrench[:, 2] > LABEL_CONTACT_FORCE) & over_board
+
+    sponge_width = 2.0 * geometry["sponge_half_size"][1]
+    grasped = (width > sponge_width - LABEL_GRASP_WIDTH_TOL[0]) & (width < sponge_width + LABEL_GRASP_WIDTH_TOL[1])
+    lifted = tcp[:, 2] >= geometry["sponge_pos"][2] + LABEL_LIFT_HEIGHT
+    phase = np.full(T, PHASE_NAMES.index("pick"), dtype=np.int64)
+    picked = np.flatnonzero(grasped & lifted)
+    if len(picked) == 0:
+        return contact.astype(np.int64), phase
+    t0 = picked[0]
+    phase[t0:] = PHASE_NAMES.index("approach")
+    # Contact stretches after the pick, merged across short dropouts.
+    merged = []
+    for start, stop in _segments(contact[t0:]):
+        start, stop = start + t0, stop + t0
+        if merged and start - merged[-1][1] <= LABEL_MAX_DROPOUT:
+            merged[-1] = (merged[-1][0], stop)
+        else:
+            merged.append((start, stop))
+    for start, stop in merged:
+        phase[start:stop] = PHASE_NAMES.index("wiping")
+    if merged:
+        phase[merged[-1][1]:] = PHASE_NAMES.index("done")
+    return contact.astype(np.int64), phase
+
+
+# ------------------------------------------------------------------------- metrics
+WIPING_METRICS = ("wiping_score", "mean_normal_force", "over_pressure_ratio", "under_pressure_ratio")
+
+
+def wiping_episode_metrics(evaluations, phase_labels):
+    """The paper's wiping table entries for one episode.
+
+    wiping_score: of the last step (1 / 0.5 / 0). Over the steps labelled `wiping`: mean_normal_force
+    (F_n mean, N), over_pressure_ratio (fraction with F_n > 25 N), under_pressure_ratio (F_n < 2.5 N);
+    NaN when no step is labelled `wiping`. evaluations[t] is the evaluate() dict after action t, and
+    phase_labels[t] the phase of step t.
+    """
+    phase_labels = np.asarray(phase_labels)
+    if len(evaluations) != len(phase_labels):
+        raise ValueError(f"{len(evaluations)} evaluate() dicts but {len(phase_labels)} phase labels: expected one per step")
+    if len(evaluations) == 0:
+        raise ValueError("an episode needs at least one step to be scored")
+    force = np.array([e["normal_force"] for e in evaluations], dtype=np.float64)
+    wiping = force[phase_labels == PHASE_NAMES.index("wiping")]
+    if len(wiping) == 0:
+        nan = float("nan")
+        stats = dict(mean_normal_force=nan, over_pressure_ratio=nan, under_pressure_ratio=nan)
+    else:
+        stats = dict(
+            mean_normal_force=float(np.mean(wiping)),
+            over_pressure_ratio=float(np.mean(wiping > OVER_PRESSURE_FORCE)),
+            under_pressure_ratio=float(np.mean(wiping < UNDER_PRESSURE_FORCE)),
+        )
+    return dict(wiping_score=float(evaluations[-1]["wiping_score"]), **stats)
+
+
+# ---------------------------------------------------------------------- declaration
+PHASE_NAMES = ("pick", "approach", "wiping", "done")
+WIPING_PHASES = (
+    Phase("pick"),
+    Phase("approach"),
+    Phase("wiping", subspace=("z",), teacher=force_tracking_teacher(WIPING_FZ_TARGET)),  # F_z* = -12 N
+    Phase("done"),
+)
+
+
+def make_wiping_expert(env, rng):
+    from robosuite_tasks.experts.wiping_expert import WipingExpert  # the expert reads this module's geometry
+
+    return WipingExpert(env, rng)
+
+
+WIPE_ID = register_task(TaskSpec(
+    name="wipe-id",
+    env_name="Wiping",
+    phases=WIPING_PHASES,
+    labeller=label_wiping,
+    expert=make_wiping_expert,
+    horizon=720,
+    env_kwargs={},
+    metrics=WIPING_METRICS,
+    episode_metrics=wiping_episode_metrics,
+    gym_id="Wiping-v0",
+    description="pick a sponge and wipe a marked board region at a regulated normal force",
+))
+WIPE_OOD = register_task(TaskSpec(
+    name="wipe-ood",
+    env_name="WipingOOD",
+    phases=WIPING_PHASES,
+    labeller=label_wiping,
+    expert=make_wiping_expert,
+    horizon=720,
+    env_kwargs={"board_raise": OOD_BOARD_RAISE},
+    metrics=WIPING_METRICS,
+    episode_metrics=wiping_episode_metrics,
+    gym_id="WipingOOD-v0",
+    description="wiping with the board raised 3 cm above the demonstration height",
+))
+register_gym_env("Wiping-v0", "Wiping")
+register_gym_env("WipingOOD-v0", "WipingOOD")

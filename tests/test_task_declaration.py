@@ -116,3 +116,16 @@ def test_wilson_interval_matches_the_textbook_value():
     assert lo == pytest.approx(0.6396, abs=1e-3) and hi == pytest.approx(0.9476, abs=1e-3)
     assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
     assert format_rate(17, 20) == "85 % [64, 95] (17/20)"
+
+
+def test_the_offset_leaks_back_to_the_slow_plan_only_out_of_contact():
+    integ = ResidualIntegrator(leak=0.9)
+    integ.update([0, 0, 0.01, 0, 0, 0], contact_prob=1.0)
+    for _ in range(50):
+        off = integ.update(np.zeros(6), contact_prob=1.0)
+    assert off[2] == pytest.approx(0.01)  # in contact: a pure integral, the correction is held
+    for _ in range(50):
+        off = integ.update(np.zeros(6), contact_prob=0.0)
+    assert off[2] == pytest.approx(0.01 * 0.9**50)  # in free space it decays
+    with pytest.raises(ValueError, match="contact_prob"):
+        integ.update(np.zeros(6), contact_prob=1.5)
