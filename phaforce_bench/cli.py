@@ -1,6 +1,7 @@
 """The `phaforce-bench` command line.
 
     phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5 [--obs state|image] [--seed S] [--workers N]
+    phaforce-bench validity  [--episodes 20] [--seed 1000] [--tasks ...] [--out results/task_validity.json]
     phaforce-bench perf      [--out results/perf.json]
     phaforce-bench snapshot  [--out docs/images] [--size 256] [--env ContactRichEnv]
 
@@ -18,18 +19,37 @@ from pathlib import Path
 
 def _cmd_perf(args):
     from phaforce_bench.io import atomic_write_json
-    from phaforce_bench.machine import machine_description
     from phaforce_bench.perf import format_perf, run_perf
 
-    results = run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size)
-    record = {
+    record = _record(args, run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size))
+    print(f"{record['date']} | {record['machine']}\n`{record['command']}`\n")
+    print(format_perf(results))
+    if args.out:
+        atomic_write_json(args.out, record)
+        print(f"\nwrote {args.out}")
+
+
+def _record(args, results):
+    from phaforce_bench.machine import machine_description
+
+    return {
         "date": datetime.date.today().isoformat(),
         "command": "phaforce-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
         "machine": machine_description(),
         "results": results,
     }
+
+
+def _cmd_validity(args):
+    from phaforce_bench.io import atomic_write_json
+    from phaforce_bench.spec import task_names
+    from phaforce_bench.validity import format_validity, run_validity
+
+    tasks = args.tasks or [t for t in ("charger", "usb", "drawer", "wipe-id", "wipe-ood") if t in task_names()]
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    record = _record(args, run_validity(tasks, seeds, log=lambda m: print(m, file=sys.stderr)))
     print(f"{record['date']} | {record['machine']}\n`{record['command']}`\n")
-    print(format_perf(results))
+    print(format_validity(record["results"]))
     if args.out:
         atomic_write_json(args.out, record)
         print(f"\nwrote {args.out}")
@@ -83,6 +103,13 @@ def build_parser():
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import MODULE first (registers tasks defined outside this package)")
     p.set_defaults(func=_cmd_collect)
+
+    p = sub.add_parser("validity", help="benchmark validity: expert success, force being necessary (BENCHMARKS.md)")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=1000, help="first seed (tests use other seeds)")
+    p.add_argument("--tasks", nargs="*", help="default: all five tasks")
+    p.add_argument("--out", help="also write the figures as JSON here")
+    p.set_defaults(func=_cmd_validity)
 
     p = sub.add_parser("perf", help="measure simulation and rendering speed")
     p.add_argument("--physics-steps", type=int, default=960)
