@@ -17,6 +17,6 @@ from robosuite_tasks.gym_env import register_gym_envs  # noqa: E402
 register_gym_envs()
 
 # The tasks: each module defines its environment(s) and registers its TaskSpec and Gymnasium id.
-from robosuite_tasks import drawer, wiping  # noqa: E402,F401
+from robosuite_tasks import drawer, plug_in, wiping  # noqa: E402,F401
 
 __all__ = ["ContactRichEnv"]

@@ -63,6 +63,10 @@ EXTERNAL_CAMERA_FOVY = 50
 
 
 class ContactRichEnv(ManipulationEnv):
+    # Seconds of physics run at reset with the arm holding its start pose, so contacts set up by
+    # `_reset_task` (e.g. a grasped tool) carry their load before the F/T history starts.
+    settle_time = 0.0
+
     """Rizon 4s at a table: the base scene and control stack of every contact-rich task.
 
     The base scene has no objects and never succeeds; it is directly usable (`robosuite.make(
@@ -286,6 +290,8 @@ class ContactRichEnv(ManipulationEnv):
         self.sim.forward()
         self._reset_task()
         self.sim.forward()
+        if self.settle_time > 0:
+            self._settle(self.settle_time)
         self.controller.reset()
         # Start from the static reading: the holding torques applied, as on a robot already at rest.
         self.controller.apply(0)
@@ -380,6 +386,15 @@ class ContactRichEnv(ManipulationEnv):
         elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
                   and np.all(np.isfinite(self.wrench_sensor.last))):
             self.termination_reason = f"sim_instability: non-finite state at t={self.cur_time:.3f}s"
+
+    def _settle(self, seconds):
+        m, d = self.sim.model._model, self.sim.data._data
+        self.controller.reset()
+        for _ in range(int(round(seconds / self.model_timestep))):
+            mujoco.mj_step1(m, d)
+            self.controller.apply(0)
+            mujoco.mj_step2(m, d)
+        mujoco.mj_forward(m, d)
 
     # ------------------------------------------------------------ task hooks
     def _reset_task(self):
