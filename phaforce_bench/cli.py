@@ -1,5 +1,6 @@
 """The `phaforce-bench` command line.
 
+    phaforce-bench tasks     [NAME ...]
     phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5 [--obs state|image] [--seed S] [--workers N]
     phaforce-bench validity  [--episodes 20] [--seed 1000] [--tasks ...] [--out results/task_validity.json]
     phaforce-bench perf      [--out results/perf.json]
@@ -55,6 +56,12 @@ def _cmd_validity(args):
         print(f"\nwrote {args.out}")
 
 
+def _cmd_tasks(args):
+    from phaforce_bench.spec import format_task_table
+
+    print(format_task_table(args.names or None))
+
+
 def _cmd_collect(args):
     from phaforce_bench.collect import collect
 
@@ -90,6 +97,10 @@ def _cmd_snapshot(args):
 def build_parser():
     parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("tasks", help="print the task declarations: phases and corrective subspaces")
+    p.add_argument("names", nargs="*")
+    p.set_defaults(func=_cmd_tasks)
 
     p = sub.add_parser("collect", help="scripted-expert demonstrations of a task, labelled, into one HDF5 file")
     p.add_argument("--task", required=True, help="charger, usb, drawer, wipe-id, wipe-ood (or a registered task)")

@@ -44,7 +44,7 @@ def comply_teacher(channels, alpha=ALPHA):
     def teacher(wrench):
         return mask * alpha * np.asarray(wrench, dtype=np.float64)
 
-    teacher.__doc__ = f"comply along {tuple(channels)}"
+    teacher.__doc__ = f"comply along {' '.join(channels)}"
     return teacher
 
 
@@ -58,7 +58,7 @@ def force_tracking_teacher(fz_target, comply_channels=(), alpha=ALPHA):
         out[2] = alpha[2] * (w[2] - fz_target)
         return out
 
-    teacher.__doc__ = f"track F_z* = {fz_target} N" + (f", comply along {tuple(comply_channels)}" if comply_channels else "")
+    teacher.__doc__ = f"track F_z* = {fz_target:g} N" + (f", comply along {' '.join(comply_channels)}" if comply_channels else "")
     return teacher
 
 
@@ -195,3 +195,15 @@ def task_names():
     import robosuite_tasks  # noqa: F401
 
     return sorted(_TASKS)
+
+
+def format_task_table(names=None) -> str:
+    """Markdown table of the declared tasks: phases and the corrective subspace of each phase (the docs read this)."""
+    lines = ["| task (CLI) | environment | phases (in order) | force-critical phases: corrective subspace (teacher) |",
+             "|---|---|---|---|"]
+    for name in names or task_names():
+        spec = get_task(name)
+        critical = "; ".join(
+            f"{p.name}: {' '.join(p.subspace)} ({p.teacher.__doc__})" for p in spec.phases if p.subspace)
+        lines.append(f"| {spec.name} | `{spec.env_name}` | {', '.join(spec.phase_names)} | {critical} |")
+    return "\n".join(lines)

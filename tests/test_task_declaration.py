@@ -129,3 +129,34 @@ def test_the_offset_leaks_back_to_the_slow_plan_only_out_of_contact():
     assert off[2] == pytest.approx(0.01 * 0.9**50)  # in free space it decays
     with pytest.raises(ValueError, match="contact_prob"):
         integ.update(np.zeros(6), contact_prob=1.5)
+
+
+# The paper's Table "Corrective subspaces for force-critical phases across tasks" (Sec. IV-B).
+PAPER_PHASES = {
+    "charger": ("approach", "search", "recovery", "insert", "done"),
+    "usb": ("approach", "search", "recovery", "insert", "done"),
+    "drawer": ("pick", "unlock", "pull", "done"),
+    "wipe-id": ("pick", "approach", "wiping", "done"),
+    "wipe-ood": ("pick", "approach", "wiping", "done"),
+}
+PAPER_SUBSPACES = {
+    "search": ("x", "y", "yaw"), "insert": ("z", "yaw"), "unlock": ("x", "y"),
+    "pull": ("x", "y", "roll", "pitch"), "wiping": ("z",),
+}
+
+
+@pytest.mark.parametrize("task", sorted(PAPER_PHASES))
+def test_every_task_declares_the_papers_phases_and_corrective_subspaces(task):
+    spec = get_task(task)
+    assert spec.phase_names == PAPER_PHASES[task]
+    for phase in spec.phases:
+        assert set(phase.subspace) == set(PAPER_SUBSPACES.get(phase.name, ())), (task, phase.name)
+        assert (phase.teacher is not None) == bool(phase.subspace)
+
+
+def test_the_task_table_in_the_docs_is_generated_from_the_declarations():
+    from phaforce_bench.spec import format_task_table
+
+    table = format_task_table(["usb", "wipe-ood"])
+    assert "| usb | `USBPlugIn` | approach, search, recovery, insert, done | search: x y yaw" in table
+    assert "wiping: z (track F_z* = -12 N)" in table
