@@ -27,12 +27,16 @@ class Episode:
         return len(self.actions)
 
 
-def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_steps=None):
-    """Reset `env` with `seed`, run `spec.expert` until it is done (or the horizon), return an Episode."""
+def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
+    """Reset `env` with `seed`, run an actor until it is done (or the horizon), return an Episode.
+
+    `make_actor()` is called after the reset and returns an object with reset(obs), act(obs) -> (8,),
+    `phase` (a phase name of `spec`), `done` and optionally `done_reason`: a scripted expert, a
+    nominal-trajectory replay, later a policy behind the executor.
+    """
     obs = env.reset(seed=seed)
-    rng = np.random.default_rng(seed + 1_000_003 if expert_seed is None else expert_seed)
-    expert = spec.expert(env, rng)
-    expert.reset(obs)
+    actor = make_actor()
+    actor.reset(obs)
     geometry = env.task_geometry()
     keys = list(SIGNAL_KEYS) + ["object_state"]
     cams = [k for k in obs if k.endswith("_image")] if record_images else []
@@ -40,9 +44,8 @@ def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_st
     images = {k: [] for k in cams}
     actions, evaluations, phases, states = [], [], [], []
     reason = "horizon"
-    limit = max_steps or spec.horizon
-    for _ in range(limit):
-        action = expert.act(obs)
+    for _ in range(max_steps or spec.horizon):
+        action = actor.act(obs)
         # The perceived object state is kept in both modes (image-mode obs do not carry it).
         obs.setdefault("object_state", env.object_state())
         for k in keys:
@@ -50,15 +53,15 @@ def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_st
         states.append(env.sim.get_state().flatten())
         for k in cams:
             images[k].append(obs[k])
-        phases.append(spec.phase_index(expert.phase))
+        phases.append(spec.phase_index(actor.phase))
         actions.append(action)
         obs, _, done, info = env.step(action)
         evaluations.append(info["evaluate"])
         if info["termination_reason"] not in (None, "horizon"):
             reason = info["termination_reason"]
             break
-        if expert.done:
-            reason = "expert_done"
+        if actor.done:
+            reason = getattr(actor, "done_reason", "expert_done")
             break
         if done:
             break
@@ -75,6 +78,12 @@ def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_st
         geometry=geometry,
         states=np.stack(states),
     )
+
+
+def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_steps=None):
+    """Run `spec.expert` for one episode (its noise seeded from `seed` unless `expert_seed` is given)."""
+    rng = np.random.default_rng(seed + 1_000_003 if expert_seed is None else expert_seed)
+    return rollout(env, spec, lambda: spec.expert(env, rng), seed, record_images, max_steps)
 
 
 def label_agreement(spec, episode):

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
-from phaforce_bench.rollout import SIGNAL_KEYS, Episode
+from phaforce_bench.rollout import Episode, rollout
 
 CONTACT_FORCE_CENTER = 2.0  # N: |F| at which p_t^c = 0.5
 CONTACT_FORCE_WIDTH = 0.5  # N: logistic width (p^c = 0.12 at 1 N, 0.88 at 3 N)
@@ -59,56 +59,49 @@ def _validate(spec, nominal_actions, phase_schedule):
     return actions, schedule
 
 
-def _replay(env, spec, actions, schedule, seed, corrector, integrator, contact_prob_fn):
-    obs = env.reset(seed=seed)
-    geometry = env.task_geometry()
-    if integrator is not None:
-        integrator.reset()
-    keys = list(SIGNAL_KEYS) + (["object_state"] if "object_state" in obs else [])
-    signals = {k: [] for k in keys}
-    executed, evaluations, probs, deltas, offsets = [], [], [], [], []
-    reason = "end_of_nominal"
-    for t, nominal in enumerate(actions):
-        for k in keys:
-            signals[k].append(np.array(obs[k], dtype=np.float64))
-        if corrector:
+class _NominalReplay:
+    """An actor (see rollout.rollout) that plays a nominal trajectory, optionally with the teacher as Fast corrector."""
+
+    done_reason = "end_of_nominal"
+
+    def __init__(self, spec, actions, schedule, integrator, contact_prob_fn):
+        self.spec, self.actions, self.schedule = spec, actions, schedule
+        self.integrator, self.contact_prob_fn = integrator, contact_prob_fn
+        self.probs, self.deltas, self.offsets = [], [], []
+
+    def reset(self, obs):
+        self.t, self.done = 0, False
+        if self.integrator is not None:
+            self.integrator.reset()
+
+    def act(self, obs):
+        nominal = self.actions[self.t]
+        k = int(self.schedule[self.t]) if self.schedule is not None else 0
+        self.phase = self.spec.phase_names[k]
+        action = nominal
+        if self.integrator is not None:
             wrench = obs["wrench"]
-            p_c = contact_prob_fn(wrench)  # p_t^c
-            delta_xi = spec.mixed_teacher(wrench, spec.one_hot(schedule[t]), p_c)  # delta_xi_t
-            integrator.update(delta_xi, contact_prob=p_c)
-            action = integrator.compose(nominal)
-            probs.append(p_c)
-            deltas.append(delta_xi)
-            offsets.append(integrator.offset.copy())
-        else:
-            action = nominal
-        executed.append(action)
-        obs, _, done, info = env.step(action)
-        evaluations.append(info["evaluate"])
-        if info["termination_reason"] not in (None, "horizon"):
-            reason = info["termination_reason"]
-            break
-        if done:
-            reason = "horizon"
-            break
-    T = len(executed)
-    episode = Episode(
-        seed=seed,
-        signals={k: np.stack(v) for k, v in signals.items()},
-        actions=np.stack(executed),
-        images={},
-        evaluations=evaluations,
-        expert_phase=(schedule[:T] if schedule is not None else np.zeros(T, dtype=np.int64)),
-        success=bool(evaluations[-1]["success"]),
-        termination_reason=reason,
-        geometry=geometry,
-    )
-    zeros = np.zeros((T, 6))
+            p_c = self.contact_prob_fn(wrench)  # p_t^c
+            delta_xi = self.spec.mixed_teacher(wrench, self.spec.one_hot(k), p_c)  # delta_xi_t
+            self.integrator.update(delta_xi, contact_prob=p_c)
+            action = self.integrator.compose(nominal)  # T_t = T_slow o Delta T_fast
+            self.probs.append(p_c)
+            self.deltas.append(delta_xi)
+            self.offsets.append(self.integrator.offset.copy())
+        self.t += 1
+        self.done = self.t >= len(self.actions)
+        return action
+
+
+def _replay(env, spec, actions, schedule, seed, integrator, contact_prob_fn):
+    actor = _NominalReplay(spec, actions, schedule, integrator, contact_prob_fn)
+    episode = rollout(env, spec, lambda: actor, seed, record_images=False, max_steps=len(actions))
+    zeros = np.zeros((episode.length, 6))
     return TeacherReplay(
         episode=episode,
-        contact_prob=np.array(probs) if corrector else np.zeros(T),
-        delta_xi=np.stack(deltas) if corrector else zeros,
-        offset=np.stack(offsets) if corrector else zeros,
+        contact_prob=np.array(actor.probs) if integrator else np.zeros(episode.length),
+        delta_xi=np.stack(actor.deltas) if integrator else zeros,
+        offset=np.stack(actor.offsets) if integrator else zeros,
     )
 
 
@@ -129,13 +122,13 @@ def replay_with_teacher(env, spec, nominal_actions, phase_schedule, seed=None, l
     actions, schedule = _validate(spec, nominal_actions, phase_schedule)
     if phase_schedule is None:
         raise ValueError("phase_schedule is required: the teacher is routed by the nominal trajectory's phases")
-    return _replay(env, spec, actions, schedule, seed, True, ResidualIntegrator(leak=leak), contact_prob_fn)
+    return _replay(env, spec, actions, schedule, seed, ResidualIntegrator(leak=leak), contact_prob_fn)
 
 
 def replay_open_loop(env, spec, nominal_actions, phase_schedule=None, seed=None):
     """Execute `nominal_actions` unchanged (no corrector): what a policy that memorised the demonstration does."""
     actions, schedule = _validate(spec, nominal_actions, phase_schedule)
-    return _replay(env, spec, actions, schedule, seed, False, None, None)
+    return _replay(env, spec, actions, schedule, seed, None, None)
 
 
 def shift_replay_figures(nominal_spec, shifted_spec, seeds, leak=DEFAULT_LEAK):
