@@ -48,3 +48,36 @@ def test_unet_predicts_noise_of_the_action_chunk_shape():
     net = ConditionalUnet1D(action_dim=10, global_cond_dim=64, down_dims=(32, 64, 128))
     out = net(torch.randn(3, 16, 10), torch.tensor([7]), torch.randn(3, 64))
     assert out.shape == (3, 16, 10)
+
+
+def test_minmax_normalizer_maps_the_data_range_to_minus_one_one_and_back():
+    import numpy as np
+    import pytest
+
+    from phaforce_bench.nn.normalizer import Normalizer
+
+    rng = np.random.default_rng(0)
+    actions = rng.uniform([-1, 0, 5], [3, 0, 9], size=(500, 3))  # the middle dimension never varies
+    norm = Normalizer({"action": ("minmax", 3), "wrench": ("robust", 3)})
+    norm.fit({"action": actions, "wrench": rng.standard_t(2, size=(500, 3))})
+    y = norm.normalize("action", torch.as_tensor(actions, dtype=torch.float32))
+    assert y.min() >= -1 - 1e-5 and y.max() <= 1 + 1e-5 and torch.isfinite(y).all()
+    assert torch.allclose(norm.unnormalize("action", y), torch.as_tensor(actions, dtype=torch.float32), atol=1e-5)
+    copy = Normalizer({"action": ("minmax", 3), "wrench": ("robust", 3)})
+    copy.load_state_dict(norm.state_dict())  # travels inside the policy's state_dict
+    assert torch.equal(copy["action"].scale, norm["action"].scale)
+    with pytest.raises(ValueError, match="NaN"):
+        norm.fit({"action": np.full((3, 3), np.nan)})
+
+
+def test_robust_scaling_keeps_free_space_readings_distinguishable_despite_contact_spikes():
+    import numpy as np
+
+    from phaforce_bench.nn.normalizer import FieldNormalizer
+
+    free = np.random.default_rng(1).normal(0, 0.05, size=(900, 1))
+    spikes = np.full((100, 1), 80.0)
+    robust = FieldNormalizer(1, "robust").fit(np.vstack((free, spikes)))
+    minmax = FieldNormalizer(1, "minmax").fit(np.vstack((free, spikes)))
+    light = torch.tensor([[2.0]])  # a light contact
+    assert robust.normalize(light).abs().item() > 5 * minmax.normalize(light).sub(minmax.normalize(torch.zeros(1, 1))).abs().item()
