@@ -81,3 +81,17 @@ def test_robust_scaling_keeps_free_space_readings_distinguishable_despite_contac
     minmax = FieldNormalizer(1, "minmax").fit(np.vstack((free, spikes)))
     light = torch.tensor([[2.0]])  # a light contact
     assert robust.normalize(light).abs().item() > 5 * minmax.normalize(light).sub(minmax.normalize(torch.zeros(1, 1))).abs().item()
+
+
+def test_the_diffusion_head_uses_the_papers_ddim_settings_and_samples_chunks():
+    from phaforce_bench.nn.diffusion import DiffusionHead
+
+    head = DiffusionHead(action_dim=10, horizon=16, cond_dim=8, down_dims=(16, 32, 64))
+    cfg = head.scheduler.config
+    assert cfg.num_train_timesteps == 100 and head.inference_steps == 10
+    assert cfg.prediction_type == "epsilon" and cfg.beta_schedule == "squaredcos_cap_v2"
+    cond = torch.randn(2, 8)
+    assert head.loss(torch.randn(2, 16, 10), cond).ndim == 0
+    g1, g2 = torch.Generator().manual_seed(0), torch.Generator().manual_seed(0)
+    a, b = head.sample(cond, generator=g1), head.sample(cond, generator=g2)
+    assert a.shape == (2, 16, 10) and torch.equal(a, b)  # same seed, same chunk
