@@ -100,7 +100,8 @@ def format_validity(results):
     lines = ["| task | figure | success rate [95 % CI] | other figures |", "|---|---|---|---|"]
     for task, figures in results.items():
         for label, fig in figures.items():
-            other = [f"labeller agreement {100 * fig['label_agreement']:.1f} %"] if "label_agreement" in fig else []
+            # Agreement is only meaningful for the task's own expert (the others name their phases differently).
+            other = [f"labeller agreement {100 * fig['label_agreement']:.1f} %"] if label == "expert" else []
             values = {**fig.get("metrics", {}), **{k: v for k, v in fig.items() if k not in _BOOKKEEPING}}
             other += [f"{k} {v:.3g}" for k, v in values.items() if isinstance(v, (int, float))]
             lines.append(f"| {task} | {label} | {fig.get('text', 'n/a')} | {'; '.join(other)} |")
