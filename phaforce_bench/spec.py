@@ -97,7 +97,7 @@ class TaskSpec:
         env_kwargs: keyword arguments of the environment that define this task variant.
         metrics: names of the per-episode metrics `episode_metrics` returns.
         episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
-        gym_id: Gymnasium id under the phaforce_bench/ namespace.
+        gym_id: Gymnasium id under the phaforce_bench/ namespace (registered by register_task).
         description: one line for tables and docs.
     """
 
@@ -168,11 +168,18 @@ _TASK_MODULES = {}  # task name -> module that registered it (imported again in 
 
 
 def register_task(spec: TaskSpec) -> TaskSpec:
-    """Add a declaration to the registry (the CLI's task names); re-registering the same name replaces it."""
+    """Add a declaration to the registry (the CLI's task names) and register its Gymnasium id.
+
+    Re-registering the same name replaces it.
+    """
     if not isinstance(spec, TaskSpec):
         raise TypeError(f"register_task expects a TaskSpec, got {type(spec).__name__}")
     _TASKS[spec.name] = spec
     _TASK_MODULES[spec.name] = sys._getframe(1).f_globals.get("__name__", "")
+    if spec.gym_id:
+        from robosuite_tasks.gym_env import register_gym_env
+
+        register_gym_env(spec.gym_id, spec.env_name, **spec.env_kwargs)
     return spec
 
 

@@ -29,7 +29,6 @@ from robosuite.models.objects import MujocoGeneratedObject
 from phaforce_bench.geometry import mat_to_quat
 from phaforce_bench.spec import Phase, TaskSpec, comply_teacher, register_task
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
-from robosuite_tasks.gym_env import register_gym_env
 
 # ---------------------------------------------------------------- geometry
 # Cabinet frame C: origin at the centre of the cabinet's front face on the table top, x_C into the
@@ -513,4 +512,3 @@ DRAWER_SPEC = register_task(TaskSpec(
     gym_id="DrawerOpening-v0",
     description="grasp a drawer's bar handle, break its detent, pull it 15 cm open without binding",
 ))
-register_gym_env("DrawerOpening-v0", "DrawerOpening")

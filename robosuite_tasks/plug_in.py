@@ -11,6 +11,7 @@ derives contact and phase labels from recorded wrench and TCP pose alone.
 """
 
 from collections import OrderedDict
+from dataclasses import replace
 
 import numpy as np
 from robosuite.models.objects import CompositeObject
@@ -18,7 +19,6 @@ from robosuite.models.objects import CompositeObject
 from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat
 from phaforce_bench.spec import Phase, TaskSpec, comply_teacher, force_tracking_teacher, register_task
 from robosuite_tasks.contact_env import ContactRichEnv
-from robosuite_tasks.gym_env import register_gym_env
 
 # ---------------------------------------------------------------- geometry (metres, radians)
 # Plug, in its own frame = the TCP frame when held nominally (z along the tool axis, pointing down;
@@ -505,17 +505,10 @@ CHARGER_SPEC = register_task(TaskSpec(
     gym_id="ChargerPlugIn-v0",
     description="Charger plug-in: 12 x 6 mm pin, 0.5 mm clearance, socket pose randomised; seated and within 3 deg",
 ))
-USB_SPEC = register_task(TaskSpec(
+USB_SPEC = register_task(replace(
+    CHARGER_SPEC,
     name="usb",
     env_name="USBPlugIn",
-    phases=PLUG_IN_PHASES,
-    labeller=label_plug_in,
-    expert=_plug_in_expert,
-    horizon=HORIZON,
-    metrics=PLUG_IN_METRICS,
-    episode_metrics=plug_in_metrics,
     gym_id="USBPlugIn-v0",
     description="USB plug-in: 12 x 4.5 mm pin, 0.25 mm clearance, socket pose randomised; seated and within 3 deg",
 ))
-register_gym_env("ChargerPlugIn-v0", "ChargerPlugIn")
-register_gym_env("USBPlugIn-v0", "USBPlugIn")

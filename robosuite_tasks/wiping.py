@@ -6,6 +6,7 @@ the same scene with the board raised 3 cm, the height shift the paper tests at e
 """
 
 from collections import OrderedDict
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -14,7 +15,6 @@ from robosuite.utils.mjcf_utils import new_body, new_geom
 
 from phaforce_bench.spec import Phase, TaskSpec, WIPING_FZ_TARGET, force_tracking_teacher, register_task
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
-from robosuite_tasks.gym_env import register_gym_env
 
 # ---------------------------------------------------------------- geometry (m, rad)
 SPONGE_HALF_SIZE = (0.04, 0.025, 0.015)  # 8 x 5 x 3 cm; its 5 cm side lies along the fingers' closing axis
@@ -482,18 +482,11 @@ WIPE_ID = register_task(TaskSpec(
     gym_id="Wiping-v0",
     description="pick a sponge and wipe a marked board region at a regulated normal force",
 ))
-WIPE_OOD = register_task(TaskSpec(
+WIPE_OOD = register_task(replace(
+    WIPE_ID,
     name="wipe-ood",
     env_name="WipingOOD",
-    phases=WIPING_PHASES,
-    labeller=label_wiping,
-    expert=make_wiping_expert,
-    horizon=720,
     env_kwargs={"board_raise": OOD_BOARD_RAISE},
-    metrics=WIPING_METRICS,
-    episode_metrics=wiping_episode_metrics,
     gym_id="WipingOOD-v0",
     description="wiping with the board raised 3 cm above the demonstration height",
 ))
-register_gym_env("Wiping-v0", "Wiping")
-register_gym_env("WipingOOD-v0", "WipingOOD")

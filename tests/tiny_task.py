@@ -10,7 +10,6 @@ import numpy as np
 from phaforce_bench.expert import ScriptedExpert
 from phaforce_bench.spec import Phase, TaskSpec, force_tracking_teacher, register_task
 from robosuite_tasks.contact_env import ContactRichEnv
-from robosuite_tasks.gym_env import register_gym_env
 
 PRESS_FORCE = 10.0  # N, the target normal force
 PRESS_TOLERANCE = 3.0  # N
@@ -106,4 +105,3 @@ SPEC = register_task(TaskSpec(
     gym_id="TablePress-v0",
     description="press the gripper onto the table with 10 N",
 ))
-register_gym_env("TablePress-v0", "TablePress")
