@@ -1,0 +1,92 @@
+"""Diffusion Policy: observation encoder -> global condition -> diffusion action head.
+
+Condition per observation frame: the visual token v_t (d; three ResNet-18 views in image mode, an MLP
+over the perceived object state in state mode) and proprioception s_t (10); DP (force-concat) adds the
+TCN's pooled force embedding f_t^emb (d_f). The n_obs frames are concatenated into the global
+condition of the U-Net (Diffusion Policy's design). Actions are denoised in the normalised 10-D real
+action space and converted to the env's 8-D absolute action.
+"""
+
+import numpy as np
+import torch
+from torch import nn
+
+from phaforce_bench.geometry import action10_to_action8
+from phaforce_bench.nn.diffusion import DiffusionHead
+from phaforce_bench.nn.force import ForceEncoder
+from phaforce_bench.nn.normalizer import Normalizer
+from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder
+from phaforce_bench.policy.base import Policy
+from phaforce_bench.policy.checkpoint import register_policy
+from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE
+from baselines.dp.configuration_dp import DPConfig
+
+PROPRIO_DIM = 10
+
+
+@register_policy
+class DiffusionPolicy(Policy):
+    name = "dp"
+    config_class = DPConfig
+
+    def __init__(self, config, shapes):
+        super().__init__(config, shapes)
+        c = config
+        if c.obs_mode == "image":
+            self.views = tuple(c.cameras)
+            self.visual_encoder = MultiViewEncoder(self.views)
+            # d = 512 per view; a projection only when a profile asks for another token size.
+            out = self.visual_encoder.out_dim
+            self.visual_proj = nn.Identity() if out == c.d_model else nn.Linear(out, c.d_model)
+        else:
+            self.views = ()
+            self.visual_encoder = StateEncoder(shapes["object_state"][0], c.d_model)
+            self.visual_proj = nn.Identity()
+        self.force_encoder = ForceEncoder(d_token=64, d_pooled=c.d_force) if c.use_force else None
+        per_step = c.d_model + PROPRIO_DIM + (c.d_force if c.use_force else 0)
+        self.head = DiffusionHead(c.action_dim, c.horizon, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
+                                  c.diffusion_train_steps, c.diffusion_inference_steps)
+        fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", PROPRIO_DIM), "wrench": ("robust", 6)}
+        if c.obs_mode == "state":
+            fields["object_state"] = ("minmax", shapes["object_state"][0])
+        self.normalizer = Normalizer(fields)
+
+    def fit_normalizer(self, stats):
+        """stats: dataset.stats() arrays (action, proprio, wrench, object_state)."""
+        self.normalizer.fit({k: stats[k] for k in self.normalizer})
+
+    # ------------------------------------------------------------ encoding
+    def encode_obs(self, obs):
+        """obs: dict of (B, n_obs, ...) tensors -> global condition (B, n_obs * per_step)."""
+        b, n = obs["proprio"].shape[:2]
+        feats = []
+        if self.views:
+            images = {v: obs[f"{v}_image"].flatten(0, 1) for v in self.views}  # (B*n, H, W, 3)
+            feats.append(self.visual_proj(self.visual_encoder(images)))
+        else:
+            state = self.normalizer.normalize("object_state", obs["object_state"].flatten(0, 1))
+            feats.append(self.visual_encoder(state))  # v_t: (B*n, d)
+        feats.append(self.normalizer.normalize("proprio", obs["proprio"].flatten(0, 1)))  # s_t: (B*n, 10)
+        if self.force_encoder is not None:
+            wrench = self.normalizer.normalize("wrench", obs["wrench_hist"].flatten(0, 1))  # (B*n, H_w, 6)
+            feats.append(self.force_encoder(wrench)[1])  # f_t^emb: (B*n, d_f)
+        return torch.cat(feats, dim=-1).reshape(b, -1)
+
+    # ------------------------------------------------------------ training
+    def loss(self, batch):
+        cond = self.encode_obs(batch["obs"])
+        actions = self.normalizer.normalize("action", batch["action"])  # (B, H_a, 10)
+        loss = self.head.loss(actions, cond)
+        return loss, {"diffusion_loss": float(loss.detach())}
+
+    # ------------------------------------------------------------ inference
+    @torch.no_grad()
+    def plan(self, obs_seq, generator=None):
+        """obs_seq: dict of (n_obs, ...) numpy arrays -> action chunk (H_a, 8) of absolute env actions."""
+        obs = {k: torch.as_tensor(np.asarray(v))[None] for k, v in obs_seq.items()}
+        obs = {k: v if v.dtype == torch.uint8 else v.float() for k, v in obs.items()}
+        cond = self.encode_obs(obs)
+        chunk = self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0]
+        actions = action10_to_action8(chunk.double().numpy())
+        actions[:, 7] = np.clip(actions[:, 7], *GRIPPER_WIDTH_RANGE)
+        return actions

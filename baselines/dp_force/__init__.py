@@ -1,0 +1,1 @@
+"""DP (force-concat): Diffusion Policy whose condition also concatenates the pooled force embedding."""

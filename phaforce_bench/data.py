@@ -1,0 +1,292 @@
+"""The one training dataset every method reads, and the inference-time view of the same observations.
+
+A sample is one (demo, t) pair of a collected dataset (phaforce_bench.dataset's layout):
+
+    obs/wrench_hist    (n_obs, H_w, 6) float32  w_t^hist, rebuilt with dataset.wrench_history (= the env's ring buffer)
+    obs/proprio        (n_obs, 10) float32      s_t = TCP position + rot6d(TCP quaternion) + gripper width
+    obs/object_state   (n_obs, D) float32       perceived object state [obs_mode "state"]
+    obs/<cam>_image    (n_obs, H, W, 3) uint8   [obs_mode "image"]
+    action             (H_a, 10) float32        a_t..a_{t+H_a-1} in the 10-D action space (pos, rot6d, width)
+    action_is_pad      (H_a,) bool              steps past the episode end (the last action repeated)
+    wrench_future      (H_a, 6) float32         wrench at steps t..t+H_a-1, padded like the actions
+    contact, phase     () int64                 the labeller's labels at t
+    contact_target     () float32               y_t^c = OR_{i=1..K_f} contact_{t+i}
+    phase_target       () int64                 y_t^phase = phase_{t+delta}
+
+Observation frames are t-n_obs+1..t (frame 0 repeated before the episode start); future windows past
+the episode end take the last step. At deployment `obs_from_history` turns the env's last observation
+dicts into the same "obs" dict, through the same `proprio_from_env`, so training and deployment see
+identical features.
+"""
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+
+from phaforce_bench.dataset import (
+    DatasetError,
+    demo_keys,
+    load_demo,
+    read_metadata,
+    validate_dataset,
+    wrench_history,
+)
+from phaforce_bench.geometry import action8_to_action10, quat_to_rot6d
+
+OBS_MODES = ("state", "image")
+DEFAULT_CAMERAS = ("wrist", "left", "right")
+PROPRIO_DIM = 10  # position 3 + rot6d 6 + gripper width 1
+
+
+def proprio_from_env(tcp_pose, gripper_width):
+    """s_t = position + rot6d(quaternion) + width.  tcp_pose (..., 7), gripper_width (..., 1) -> (..., 10) float32."""
+    tcp_pose = np.asarray(tcp_pose, dtype=np.float64)
+    width = np.asarray(gripper_width, dtype=np.float64)
+    if tcp_pose.shape[-1] != 7:
+        raise ValueError(f"tcp_pose has shape {tcp_pose.shape}: expected (..., 7) = position (3) + quaternion xyzw (4)")
+    if width.shape[-1:] != (1,):
+        width = width[..., None]  # a scalar width per step
+    s = np.concatenate([tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7]), width], -1)
+    return s.astype(np.float32)
+
+
+def _required_env_keys(obs_mode, cameras):
+    keys = ["wrench_hist", "tcp_pose", "gripper_width"]
+    return keys + (["object_state"] if obs_mode == "state" else [f"{cam}_image" for cam in cameras])
+
+
+def _check_obs_mode(obs_mode, cameras):
+    if obs_mode not in OBS_MODES:
+        raise ValueError(f"obs_mode {obs_mode!r}: expected one of {OBS_MODES}")
+    if obs_mode == "image" and not cameras:
+        raise ValueError("obs_mode 'image' needs at least one camera")
+
+
+def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2):
+    """The dataset's "obs" dict from the last env observation dicts (oldest first), as numpy arrays.
+
+    history: list of env obs dicts; fewer than n_obs_steps (episode start) -> the first is repeated,
+    more -> the last n_obs_steps are used. Returns {"wrench_hist": (n_obs, H_w, 6) float32,
+    "proprio": (n_obs, 10) float32, "object_state": (n_obs, D) float32 [state] |
+    "<cam>_image": (n_obs, H, W, 3) uint8 [image]}.
+    """
+    _check_obs_mode(obs_mode, cameras)
+    if n_obs_steps < 1:
+        raise ValueError(f"n_obs_steps={n_obs_steps}: expected at least 1")
+    history = list(history)
+    if not history:
+        raise ValueError("obs_from_history needs at least one observation")
+    for i, obs in enumerate(history):
+        for key in _required_env_keys(obs_mode, cameras):
+            if key not in obs:
+                raise ValueError(f"observation {i} of the history has no key {key!r}, needed by obs_mode={obs_mode!r} "
+                                 f"(it has {sorted(obs)})")
+    frames = history[-n_obs_steps:]
+    frames = [frames[0]] * (n_obs_steps - len(frames)) + frames  # pad the episode start with the first frame
+
+    def stack(key, dtype):
+        return np.stack([np.asarray(obs[key]) for obs in frames]).astype(dtype, copy=False)
+
+    out = {
+        "wrench_hist": stack("wrench_hist", np.float32),
+        "proprio": proprio_from_env(stack("tcp_pose", np.float64),
+                                    np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames])),
+    }
+    if obs_mode == "state":
+        out["object_state"] = stack("object_state", np.float32)
+    else:
+        for cam in cameras:
+            out[f"{cam}_image"] = stack(f"{cam}_image", np.uint8)
+    return out
+
+
+def split_demos(path, val_fraction=0.1, seed=0):
+    """Deterministic (train_names, val_names) split of a dataset's demos, each in demo order.
+
+    With >= 2 demos both parts hold at least one; a single demo goes to train.
+    """
+    if not 0.0 < val_fraction < 1.0:
+        raise ValueError(f"val_fraction={val_fraction}: expected a fraction in (0, 1)")
+    read_metadata(path)  # DatasetError naming the file if it is not a dataset
+    with h5py.File(path, "r") as f:
+        names = demo_keys(f)
+    if len(names) < 2:
+        return list(names), []
+    n_val = int(np.clip(round(val_fraction * len(names)), 1, len(names) - 1))
+    val = set(np.random.default_rng(seed).permutation(len(names))[:n_val].tolist())
+    return ([n for i, n in enumerate(names) if i not in val], [n for i, n in enumerate(names) if i in val])
+
+
+def _window_index(length, offsets):
+    """(T, len(offsets)) step indices t + offset, clamped to the episode [0, T-1]."""
+    return np.clip(np.arange(length)[:, None] + np.asarray(offsets)[None, :], 0, length - 1)
+
+
+class SequenceDataset(torch.utils.data.Dataset):
+    """Every step of the selected demos as one training sample (keys and shapes in the module docstring).
+
+    Everything is loaded into memory at construction and a flat index is built, so that
+    __getitem__ is numpy slicing only. `index[i]` = (position of the demo in `demos`, t) of item i.
+    """
+
+    def __init__(self, path, task=None, obs_mode="state", cameras=DEFAULT_CAMERAS, n_obs_steps=2, horizon=16,
+                 wrench_window=36, contact_future_window=8, phase_offset=3, demos=None):
+        _check_obs_mode(obs_mode, cameras)
+        for name, value, low in (("n_obs_steps", n_obs_steps, 1), ("horizon", horizon, 1),
+                                 ("wrench_window", wrench_window, 1),
+                                 ("contact_future_window", contact_future_window, 1),
+                                 ("phase_offset", phase_offset, 0)):
+            if int(value) != value or value < low:
+                raise ValueError(f"{name}={value}: expected an integer >= {low}")
+        self.path = Path(path)
+        self.obs_mode = obs_mode
+        self.cameras = tuple(cameras) if obs_mode == "image" else ()
+        self.n_obs_steps, self.horizon, self.wrench_window = n_obs_steps, horizon, wrench_window
+        self.contact_future_window, self.phase_offset = contact_future_window, phase_offset  # K_f, delta
+
+        self.metadata = read_metadata(self.path)
+        self.task = self._resolve_task(task)
+        validate_dataset(self.path, self.task)  # layout, required keys, NaN/Inf, lengths, phase range
+        self._load(demos)
+
+    # ------------------------------------------------------------------ loading
+    def _resolve_task(self, task):
+        from phaforce_bench.spec import get_task
+
+        file_task = self.metadata.get("task")
+        if task is not None:
+            want = task if isinstance(task, str) else task.name
+            if file_task != want:
+                raise DatasetError(f"{self.path}: dataset of task {file_task!r}, expected {want!r}")
+            if not isinstance(task, str):
+                return task
+        try:
+            return get_task(file_task)
+        except ValueError as e:
+            raise DatasetError(f"{self.path}: dataset of task {file_task!r}, not a registered task ({e})") from None
+
+    def _obs_keys(self):
+        return ["obs/object_state"] if self.obs_mode == "state" else [f"obs/{cam}_image" for cam in self.cameras]
+
+    def _load(self, demos):
+        with h5py.File(self.path, "r") as f:
+            names = demo_keys(f)
+            demos = tuple(names if demos is None else [demos] if isinstance(demos, str) else demos)
+            if not demos:
+                raise DatasetError(f"{self.path}: no demos selected")
+            unknown = [d for d in demos if d not in f["data"]]
+            if unknown:
+                raise DatasetError(f"{self.path}: no demo(s) {unknown} (it has {len(names)}: {names[:3]}...)")
+            if len(set(demos)) != len(demos):
+                raise DatasetError(f"{self.path}: demos {list(demos)} name a demo more than once")
+            for name in demos:
+                for key in self._obs_keys():
+                    if key not in f["data"][name]:
+                        raise DatasetError(
+                            f"{self.path}: demo {name!r} is missing key {key!r}, needed by obs_mode={self.obs_mode!r} "
+                            f"(the file was collected with obs_mode={self.metadata.get('obs_mode')!r})")
+            keys = ("actions", "obs/wrench", "obs/tcp_pose", "obs/gripper_width", "labels/contact", "labels/phase",
+                    *(["obs/object_state"] if self.obs_mode == "state" else []))
+            loaded = [load_demo(f, self.path, name, keys) for name in demos]
+            for name, demo in zip(demos, loaded):
+                n = len(demo["actions"])
+                for key in (*keys, *self._obs_keys()):
+                    length = len(demo[key]) if key in demo else len(f["data"][name][key])
+                    if length != n:
+                        raise DatasetError(
+                            f"{self.path}: demo {name!r} key {key!r} has {length} steps, actions have {n}")
+            self.demos = demos
+            self._images = {f"{cam}_image": self._read_frames(f, f"obs/{cam}_image") for cam in self.cameras}
+        self._build(loaded)
+
+    def _read_frames(self, f, key):
+        """All selected demos' frames of one camera read straight into one (N, H, W, 3) uint8 array (no second copy)."""
+        groups = [f["data"][name] for name in self.demos]
+        shapes = {g.name: g[key].shape[1:] for g in groups}
+        if len(set(shapes.values())) > 1:
+            raise DatasetError(f"{self.path}: key {key!r} has different frame shapes across demos: {shapes}")
+        lengths = [len(g[key]) for g in groups]
+        out = np.empty((sum(lengths), *next(iter(shapes.values()))), dtype=np.uint8)
+        start = 0
+        for g, n in zip(groups, lengths):
+            try:
+                g[key].read_direct(out, dest_sel=np.s_[start:start + n])  # no per-demo copy: peak = frames once
+            except OSError as e:
+                raise DatasetError(f"{self.path}: demo {g.name.split('/')[-1]!r} key {key!r} cannot be read "
+                                   f"(truncated?): {e}") from None
+            start += n
+        return out
+
+    def _build(self, loaded):
+        """Concatenate the demos into flat per-step arrays and the per-item index windows."""
+        lengths = np.array([len(d["actions"]) for d in loaded])
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        obs_offsets = np.arange(-self.n_obs_steps + 1, 1)  # frames t-n_obs+1..t
+        future_offsets = np.arange(self.horizon)  # a_t..a_{t+H_a-1}
+        label_offsets = np.arange(1, self.contact_future_window + 1)  # contact_{t+1..t+K_f}
+        cat = np.concatenate
+
+        self._action = cat([action8_to_action10(d["actions"]) for d in loaded]).astype(np.float32)  # (N, 10)
+        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"]) for d in loaded])  # (N, 10)
+        self._wrench = cat([d["obs/wrench"] for d in loaded]).astype(np.float32)  # (N, 6)
+        self._wrench_hist = cat([wrench_history(d["obs/wrench"], self.wrench_window)
+                                 for d in loaded]).astype(np.float32)  # (N, H_w, 6)
+        self._observations = {"wrench_hist": self._wrench_hist, "proprio": self._proprio}
+        if self.obs_mode == "state":
+            self._observations["object_state"] = cat([d["obs/object_state"] for d in loaded]).astype(np.float32)
+        else:
+            self._observations.update(self._images)
+        del self._images
+        self._contact = cat([d["labels/contact"] for d in loaded]).astype(np.int64)
+        self._phase = cat([d["labels/phase"] for d in loaded]).astype(np.int64)
+        contact_target, phase_target, obs_index, action_index, action_is_pad, index = [], [], [], [], [], []
+        for k, (d, start, n) in enumerate(zip(loaded, starts, lengths)):
+            contact = np.asarray(d["labels/contact"]).astype(bool)
+            contact_target.append(contact[_window_index(n, label_offsets)].any(1))
+            phase_target.append(np.asarray(d["labels/phase"])[np.minimum(np.arange(n) + self.phase_offset, n - 1)])
+            obs_index.append(start + _window_index(n, obs_offsets))
+            action_index.append(start + _window_index(n, future_offsets))
+            action_is_pad.append(np.arange(n)[:, None] + future_offsets[None, :] >= n)
+            index.append(np.stack([np.full(n, k), np.arange(n)], 1))
+        self._contact_target = cat(contact_target).astype(np.float32)  # y_t^c
+        self._phase_target = cat(phase_target).astype(np.int64)  # y_t^phase
+        self._obs_index = cat(obs_index)  # (N, n_obs)
+        self._action_index = cat(action_index)  # (N, H_a)
+        self._action_is_pad = cat(action_is_pad)  # (N, H_a)
+        self.index = cat(index)  # (N, 2): demo position in self.demos, t
+        self.lengths = dict(zip(self.demos, lengths.tolist()))
+
+    # --------------------------------------------------------------- interface
+    def __len__(self):
+        return len(self.index)
+
+    def __getitem__(self, i):
+        obs_idx, act_idx = self._obs_index[i], self._action_index[i]
+        t = torch.from_numpy
+        return {
+            "obs": {key: t(value[obs_idx]) for key, value in self._observations.items()},
+            "action": t(self._action[act_idx]),
+            "action_is_pad": t(self._action_is_pad[i].copy()),
+            "wrench_future": t(self._wrench[act_idx]),
+            "contact": torch.tensor(self._contact[i]),
+            "phase": torch.tensor(self._phase[i]),
+            "contact_target": torch.tensor(self._contact_target[i]),
+            "phase_target": torch.tensor(self._phase_target[i]),
+        }
+
+    def shapes(self):
+        """Per-step observation shapes for Policy(config, shapes)."""
+        return {key: tuple(value.shape[1:]) for key, value in self._observations.items()}
+
+    def stats(self):
+        """Per-step arrays over all steps of the selected demos, for fitting the normalizer: key -> (N, dim)."""
+        out = {"action": self._action.copy(), "proprio": self._proprio.copy(), "wrench": self._wrench.copy()}
+        if self.obs_mode == "state":
+            out["object_state"] = self._observations["object_state"].copy()
+        return out
+
+    def __repr__(self):
+        return (f"SequenceDataset({self.path.name}, task={self.task.name!r}, obs_mode={self.obs_mode!r}, "
+                f"{len(self.demos)} demos, {len(self)} samples)")

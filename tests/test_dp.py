@@ -1,0 +1,113 @@
+"""Diffusion Policy and DP (force-concat): honesty checks of the baselines."""
+
+import numpy as np
+import pytest
+import torch
+
+from baselines.dp.configuration_dp import DPConfig
+from baselines.dp.modeling_dp import DiffusionPolicy
+from baselines.dp_force.configuration_dp_force import DPForceConfig
+from baselines.dp_force.modeling_dp_force import DiffusionPolicyForceConcat
+from phaforce_bench.geometry import action8_to_action10
+from phaforce_bench.policy import apply_profile, load_policy, save_policy
+
+SHAPES = {"object_state": (5,), "wrench_hist": (36, 6), "proprio": (10,)}
+
+
+def tiny_batch(b=4, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    a8 = np.tile(np.array([0.1, 0.0, 0.9, 1.0, 0.0, 0.0, 0.0, 0.05]), (b, 16, 1))
+    a8[..., :3] += torch.randn(b, 16, 3, generator=g).numpy() * 0.02
+    return {
+        "obs": {"object_state": torch.randn(b, 2, 5, generator=g), "proprio": torch.randn(b, 2, 10, generator=g),
+                "wrench_hist": torch.randn(b, 2, 36, 6, generator=g)},
+        "action": torch.as_tensor(action8_to_action10(a8), dtype=torch.float32),
+    }
+
+
+def make(cls, config_cls, profile="smoke"):
+    torch.manual_seed(0)
+    policy = cls(apply_profile(config_cls(), profile), SHAPES)
+    batch = tiny_batch(16)
+    policy.fit_normalizer({"action": batch["action"].reshape(-1, 10).numpy(),
+                           "proprio": batch["obs"]["proprio"].reshape(-1, 10).numpy(),
+                           "wrench": batch["obs"]["wrench_hist"].reshape(-1, 6).numpy(),
+                           "object_state": batch["obs"]["object_state"].reshape(-1, 5).numpy()})
+    return policy
+
+
+@pytest.mark.parametrize("cls, config_cls", [(DiffusionPolicy, DPConfig), (DiffusionPolicyForceConcat, DPForceConfig)])
+def test_the_loss_falls_tenfold_when_overfitting_one_tiny_batch(cls, config_cls):
+    torch.set_num_threads(1)
+    policy = make(cls, config_cls)
+    batch = tiny_batch(4)
+    opt = torch.optim.AdamW(policy.parameters(), lr=1e-3)
+    torch.manual_seed(1)
+
+    def mean_loss(n=16):
+        with torch.no_grad():
+            return float(np.mean([policy.loss(batch)[0].item() for _ in range(n)]))
+
+    before = mean_loss()
+    for _ in range(300):
+        loss, _ = policy.loss(batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert mean_loss() < before / 10
+
+
+def test_dp_force_concat_conditions_on_the_force_embedding_and_dp_does_not():
+    dp, dpf = make(DiffusionPolicy, DPConfig), make(DiffusionPolicyForceConcat, DPForceConfig)
+    batch = tiny_batch(2)
+    other = {**batch["obs"], "wrench_hist": batch["obs"]["wrench_hist"] + 10.0}
+    assert torch.equal(dp.encode_obs(batch["obs"]), dp.encode_obs(other))
+    assert not torch.allclose(dpf.encode_obs(batch["obs"]), dpf.encode_obs(other))
+
+
+def obs_seq():
+    b = tiny_batch(1)["obs"]
+    return {k: v[0].numpy() for k, v in b.items()}
+
+
+def test_plan_returns_an_absolute_chunk_of_env_actions():
+    chunk = make(DiffusionPolicy, DPConfig).eval().plan(obs_seq(), generator=torch.Generator().manual_seed(0))
+    assert chunk.shape == (16, 8)
+    np.testing.assert_allclose(np.linalg.norm(chunk[:, 3:7], axis=1), 1.0, atol=1e-6)
+    assert np.all((chunk[:, 7] >= 0) & (chunk[:, 7] <= 0.1))
+
+
+def test_save_then_load_gives_identical_actions_for_the_same_seed(tmp_path):
+    policy = make(DiffusionPolicyForceConcat, DPForceConfig).eval()
+    save_policy(policy, tmp_path / "policy.pt", meta={"step": 3})
+    loaded, meta = load_policy(tmp_path / "policy.pt")
+    assert type(loaded) is DiffusionPolicyForceConcat and meta["step"] == 3
+    a = policy.plan(obs_seq(), generator=torch.Generator().manual_seed(5))
+    b = loaded.plan(obs_seq(), generator=torch.Generator().manual_seed(5))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_a_checkpoint_of_another_method_or_a_corrupt_file_is_refused(tmp_path):
+    path = tmp_path / "policy.pt"
+    save_policy(make(DiffusionPolicy, DPConfig), path)
+    with pytest.raises(ValueError, match="a 'dp' checkpoint, expected 'dp_force'"):
+        load_policy(path, method="dp_force")
+    path.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(ValueError, match="not a readable phaforce-bench checkpoint"):
+        load_policy(path)
+    (tmp_path / "x.pt").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="x.pt"):
+        load_policy(tmp_path / "x.pt")
+
+
+def test_a_checkpoint_that_would_run_code_is_not_executed(tmp_path):
+    import pickle
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    path = tmp_path / "evil.pt"
+    torch.save({"format": "phaforce-bench/policy-v1", "evil": Evil()}, path, pickle_protocol=pickle.DEFAULT_PROTOCOL)
+    with pytest.raises(ValueError, match="unsafe"):
+        load_policy(path)
