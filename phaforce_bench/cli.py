@@ -2,16 +2,19 @@
 
     phaforce-bench tasks     [NAME ...]
     phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5 [--obs state|image] [--seed S] [--workers N]
+    phaforce-bench train     --method dp|dp_force --task usb --data data/usb.hdf5 --profile cpu --out runs/dp_usb [--resume]
+    phaforce-bench eval      --checkpoint runs/dp_usb/policy.pt --task usb --trials 20 --seed 0 [--video out.gif]
     phaforce-bench validity  [--episodes 20] [--seed 1000] [--tasks ...] [--out results/task_validity.json]
     phaforce-bench perf      [--out results/perf.json]
     phaforce-bench snapshot  [--out docs/images] [--size 256] [--env ContactRichEnv]
 
-Later issues add train, eval and run.
+Later issues add run.
 """
 
 import argparse
 import datetime
 import importlib
+import json
 import os
 import shlex
 import sys
@@ -54,6 +57,46 @@ def _cmd_validity(args):
     if args.out:
         atomic_write_json(args.out, record)
         print(f"\nwrote {args.out}")
+
+
+def _cmd_train(args):
+    from phaforce_bench.data import SequenceDataset, split_demos
+    from phaforce_bench.policy import apply_profile
+    from phaforce_bench.policy.checkpoint import policy_class
+    from phaforce_bench.spec import get_task
+    from phaforce_bench.train import train
+
+    spec = get_task(args.task)
+    cls = policy_class(args.method)
+    config = apply_profile(cls.config_class(), args.profile)
+    if args.steps:
+        config = type(config).from_dict({**config.to_dict(), "train_steps": args.steps})
+    train_demos, val_demos = split_demos(args.data, val_fraction=0.1, seed=config.seed)
+    kw = dict(task=spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
+              horizon=config.horizon, wrench_window=config.wrench_window,
+              contact_future_window=config.contact_future_window, phase_offset=config.phase_offset)
+    train_data = SequenceDataset(args.data, demos=train_demos, **kw)
+    val_data = SequenceDataset(args.data, demos=val_demos, **kw) if val_demos else None
+    policy = cls(config, train_data.shapes())
+    policy.fit_normalizer(train_data.stats())
+    summary = train(policy, train_data, args.out, val_data=val_data, resume=args.resume)
+    print(json.dumps(summary))
+
+
+def _cmd_eval(args):
+    from phaforce_bench.evaluate import evaluate
+    from phaforce_bench.executor import ExecutorConfig
+    from phaforce_bench.io import atomic_write_json
+    from phaforce_bench.policy import load_policy
+    from phaforce_bench.spec import get_task
+
+    policy, _ = load_policy(args.checkpoint)
+    spec = get_task(args.task)
+    jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
+    summary = evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
+                       executor_config=ExecutorConfig(latency_steps=args.latency))
+    atomic_write_json(Path(jsonl).with_suffix(".summary.json"), _record(args, summary))
+    print(f"wrote {jsonl}")
 
 
 def _cmd_tasks(args):
@@ -114,6 +157,26 @@ def build_parser():
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import MODULE first (registers tasks defined outside this package)")
     p.set_defaults(func=_cmd_collect)
+
+    p = sub.add_parser("train", help="train a method on a collected dataset")
+    p.add_argument("--method", required=True, help="dp or dp_force")
+    p.add_argument("--task", required=True)
+    p.add_argument("--data", required=True, help="dataset from phaforce-bench collect")
+    p.add_argument("--profile", default="cpu", help="smoke, quick, cpu or paper")
+    p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
+    p.add_argument("--steps", type=int, help="override the profile's training steps")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("eval", help="evaluate a checkpoint through the slow-fast executor")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--task", required=True)
+    p.add_argument("--trials", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0, help="trial i uses seed S + i")
+    p.add_argument("--latency", type=int, default=3, help="simulated planner latency L in control steps")
+    p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
+    p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
+    p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("validity", help="benchmark validity: expert success, force being necessary (BENCHMARKS.md)")
     p.add_argument("--episodes", type=int, default=20)

@@ -9,4 +9,3 @@ from phaforce_bench.policy.base import PolicyConfig
 class DPConfig(PolicyConfig):
     method: str = "dp"
     use_force: bool = False  # DP (force-concat) sets this: concatenate the pooled force embedding f_t^emb
-    d_force: int = 256  # d_f of the pooled force embedding

@@ -42,7 +42,8 @@ class DiffusionPolicy(Policy):
             self.views = ()
             self.visual_encoder = StateEncoder(shapes["object_state"][0], c.d_model)
             self.visual_proj = nn.Identity()
-        self.force_encoder = ForceEncoder(d_token=64, d_pooled=c.d_force) if c.use_force else None
+        # Only the pooled embedding is used here; the per-step tokens are for PhaForce's cross-attention.
+        self.force_encoder = ForceEncoder(d_token=c.force_hidden, d_pooled=c.d_force, hidden=c.force_hidden) if c.use_force else None
         per_step = c.d_model + PROPRIO_DIM + (c.d_force if c.use_force else 0)
         self.head = DiffusionHead(c.action_dim, c.horizon, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
                                   c.diffusion_train_steps, c.diffusion_inference_steps)

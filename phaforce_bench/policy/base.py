@@ -30,6 +30,8 @@ class PolicyConfig:
     wrench_window: int = 36  # H_w
     action_dim: int = 10  # xyz + 6D rotation + width
     d_model: int = 1536  # d: 3 views x 512 (the state encoder produces the same size)
+    force_hidden: int = 128  # channels of the TCN force encoder (the paper: "lightweight"; not given)
+    d_force: int = 256  # d_f of the pooled force embedding f_t^emb (not given in the paper)
     unet_down_dims: tuple = (256, 512, 1024)
     diffusion_train_steps: int = 100
     diffusion_inference_steps: int = 10
@@ -65,11 +67,12 @@ PROFILES = {
     "paper": {},  # image obs, paper hyperparameters: for a GPU
     # U-Net widths: DP's up path never uses the full-resolution skip, so the half-resolution width
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
-    "cpu": {"obs_mode": "state", "d_model": 256, "unet_down_dims": (128, 256, 512), "batch_size": 64,
-            "train_steps": 3000, "warmup_steps": 200, "lr": 3e-4, "checkpoint_every": 500},
-    "quick": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (64, 128, 256), "batch_size": 32,
+    # cpu: a few minutes per method and task on 2 cores (measured: BENCHMARKS.md).
+    "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192), "force_hidden": 32,
+            "d_force": 64, "batch_size": 64, "train_steps": 1500, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
+    "quick": {"obs_mode": "state", "d_model": 64, "unet_down_dims": (48, 96, 192), "force_hidden": 32, "batch_size": 32,
               "train_steps": 600, "warmup_steps": 50, "lr": 3e-4, "checkpoint_every": 200},
-    "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "batch_size": 8,
+    "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "force_hidden": 16, "batch_size": 8,
               "train_steps": 20, "warmup_steps": 2, "lr": 1e-3, "checkpoint_every": 10},
 }
 

@@ -1,0 +1,81 @@
+"""The slow-fast executor: planner rate, latency matching, Fast composition on SE(3)."""
+
+import numpy as np
+import pytest
+
+from phaforce_bench.executor import ExecutorConfig, SlowFastActor, run_episode
+from phaforce_bench.fast import compose_residual
+from phaforce_bench.policy import FastOutput, Policy, PolicyConfig
+from phaforce_bench.spec import get_task
+from tests import tiny_task  # noqa: F401
+
+SPEC = get_task("table-press")
+
+
+class ChunkPolicy(Policy):
+    """Plans chunks that hold the current pose; remembers every chunk it planned."""
+
+    name = "test-chunks"
+
+    def __init__(self, corrector=None):
+        super().__init__(PolicyConfig(obs_mode="state"), {})
+        self.corrector, self.chunks = corrector, []
+        self.has_corrector = corrector is not None
+
+    def plan(self, obs_seq):
+        pose = obs_seq["proprio"][-1]
+        assert obs_seq["proprio"].shape == (2, 10) and obs_seq["wrench_hist"].shape == (2, 36, 6)
+        chunk = np.tile(np.array([*pose[:3], 1.0, 0.0, 0.0, 0.0, 0.0]), (16, 1))
+        chunk[:, 0] += 1e-4 * np.arange(16)  # each index is distinguishable
+        self.chunks.append(chunk)
+        return chunk
+
+    def correct(self, obs, slow_action, chunk_index):
+        return self.corrector(obs, slow_action, chunk_index)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return SPEC.make_env("state")
+
+
+def test_the_planner_runs_at_6hz_and_each_fresh_chunk_drops_its_first_L_steps(env):
+    policy = ChunkPolicy()
+    _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=24)
+    assert rec["plan_step"] == list(range(0, 24, 4))  # f_s = f_c / 4
+    L = 3
+    assert rec["chunk_index"][:L] == [-1] * L  # no chunk yet: hold the start pose
+    # every chunk takes over L steps after it was planned, at index L: the first L steps are discarded
+    assert rec["chunk_index"][L:] == [L, L + 1, L + 2, L + 3] * 5 + [L]
+    for t in range(L, 24):
+        planned_at = (t - L) // 4 * 4
+        np.testing.assert_array_equal(rec["slow_action"][t], policy.chunks[planned_at // 4][t - planned_at])
+
+
+def test_latency_zero_executes_every_chunk_from_its_first_step(env):
+    _, rec = run_episode(env, SPEC, ChunkPolicy(), seed=0, config=ExecutorConfig(latency_steps=0), max_steps=12)
+    assert rec["chunk_index"] == [0, 1, 2, 3] * 3
+
+
+def test_a_fast_residual_is_integrated_and_composed_on_the_slow_pose_in_the_tcp_frame(env):
+    step = np.array([0.0, 0.0, 1e-4, 0.0, 0.0, 0.0])  # +z of the (downward) TCP each step
+    policy = ChunkPolicy(lambda obs, slow, k: FastOutput(delta_xi=step, contact_prob=1.0))
+    _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=10)
+    for t in range(10):
+        offset = (t + 1) * step  # in contact: a pure integral
+        np.testing.assert_allclose(rec["offset"][t], offset, atol=1e-12)
+        np.testing.assert_allclose(rec["executed_action"][t], compose_residual(rec["slow_action"][t], offset), atol=1e-12)
+    assert rec["executed_action"][-1][2] < rec["slow_action"][-1][2]  # +z_TCP is down in the world
+
+
+def test_an_absolute_fast_action_replaces_the_slow_one(env):
+    policy = ChunkPolicy(lambda obs, slow, k: FastOutput(action=np.asarray(slow) + [0, 0, 0.01, 0, 0, 0, 0, 0]))
+    _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=6)
+    np.testing.assert_allclose(np.array(rec["executed_action"])[:, 2] - np.array(rec["slow_action"])[:, 2], 0.01)
+
+
+def test_a_latency_longer_than_the_chunk_is_refused():
+    with pytest.raises(ValueError, match="exceed the chunk horizon"):
+        SlowFastActor(ChunkPolicy(), SPEC, ExecutorConfig(latency_steps=14))
+    with pytest.raises(ValueError, match="plan_freq"):
+        ExecutorConfig(plan_freq=5)
