@@ -25,6 +25,19 @@ def _cmd_perf(args):
     from phaforce_bench.io import atomic_write_json
     from phaforce_bench.perf import format_perf, run_perf
 
+    if args.plan:
+        from phaforce_bench.perf import plan_latency
+
+        results = {}
+        for method in ("dp", "dp_force"):
+            for profile, mode in (("cpu", "state"), ("paper", "state"), ("paper", "image")):
+                key = f"{method}_{profile}_{mode}_plan_ms"
+                results[key] = plan_latency(method, profile, mode, threads=args.threads)
+                print(f"{key}: {results[key]:.1f}")
+        record = _record(args, results)
+        if args.out:
+            atomic_write_json(args.out, record)
+        return
     record = _record(args, run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size))
     print(f"{record['date']} | {record['machine']}\n`{record['command']}`\n")
     print(format_perf(results))
@@ -190,6 +203,8 @@ def build_parser():
     p.add_argument("--camera-steps", type=int, default=240)
     p.add_argument("--size", type=int, default=84, help="camera image size in pixels")
     p.add_argument("--out", help="also write the figures as JSON here")
+    p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
+    p.add_argument("--threads", type=int, help="torch threads for --plan")
     p.set_defaults(func=_cmd_perf)
 
     p = sub.add_parser("snapshot", help="save one image from each camera")

@@ -69,3 +69,35 @@ def format_perf(results):
         f"| three {size}x{size} cameras, control steps/s, fast settings | {results['three_camera_steps_per_s_fast']:.1f} | >= 24 |",
         f"| three {size}x{size} cameras, control steps/s, default settings | {results['three_camera_steps_per_s_default']:.1f} | |",
     ])
+
+
+def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None):
+    """ms per Slow planning call (10 DDIM steps) of an untrained `method` network built with `profile`."""
+    import torch
+
+    from phaforce_bench.policy import apply_profile
+    from phaforce_bench.policy.checkpoint import policy_class
+
+    if threads:
+        torch.set_num_threads(threads)
+    cls = policy_class(method)
+    config = apply_profile(cls.config_class(), profile)
+    if obs_mode:
+        config = type(config).from_dict({**config.to_dict(), "obs_mode": obs_mode})
+    rng = np.random.default_rng(0)
+    shapes = {"wrench_hist": (config.wrench_window, 6), "proprio": (10,)}
+    if config.obs_mode == "image":
+        shapes.update({f"{c}_image": (84, 84, 3) for c in config.cameras})
+    else:
+        shapes["object_state"] = (10,)
+    policy = cls(config, shapes).eval()
+    n = config.n_obs_steps
+    obs = {k: (rng.integers(0, 255, (n,) + s).astype(np.uint8) if k.endswith("_image")
+               else rng.normal(size=(n,) + s).astype(np.float32)) for k, s in shapes.items()}
+    with torch.inference_mode():
+        for _ in range(3):
+            policy.plan(obs)
+        start = time.perf_counter()
+        for _ in range(calls):
+            policy.plan(obs)
+    return 1000.0 * (time.perf_counter() - start) / calls
