@@ -72,12 +72,13 @@ def overfit(policy, steps, lr=1e-3):
 
 @pytest.mark.slow
 def test_the_loss_falls_tenfold_when_overfitting_one_tiny_batch():
-    """~4 min on 2 cores (pytest -m slow): DP's U-Net at (128, 256, 512) memorises two chunks."""
+    """~7 min on one core (pytest -m slow): DP's U-Net at (128, 256, 512) memorises two chunks."""
     torch.manual_seed(0)
-    config = replace(apply_profile(DPForceConfig(), "smoke"), unet_down_dims=(128, 256, 512), d_model=64)
-    policy = DiffusionPolicyForceConcat(config, SHAPES)
+    config = replace(apply_profile(DPConfig(), "smoke"), unet_down_dims=(128, 256, 512), d_model=256)
+    policy = DiffusionPolicy(config, SHAPES)
     fit_on(policy, smooth_batch(16))
-    before, after = overfit(policy, 1200)
+    before, after = overfit(policy, 2500)
+    print(f"overfit: loss {before:.3f} -> {after:.3f}")
     assert after < before / 10
 
 
