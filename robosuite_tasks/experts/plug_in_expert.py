@@ -259,11 +259,9 @@ class PlugInExpert(ScriptedExpert):
             self.state = "recentre"
         return pos, quat
 
-    def _act_recentre(self, wrench, tcp):
-        pos, quat = self.move.step()
-        if self.move.finished:
-            self.state, self.target = "descend", pos.copy()
-        return pos, quat
+    # Re-centring after a retreat is the same free-space move to a new guess, then a guarded descent;
+    # it keeps its own state name so the expert reports the recovery phase while it runs.
+    _act_recentre = _act_move
 
     def _act_done(self, wrench, tcp):
         self.hold_steps += 1
