@@ -26,21 +26,15 @@ def _cmd_perf(args):
     from phaforce_bench.perf import format_perf, run_perf
 
     if args.plan:
-        from phaforce_bench.perf import plan_latency
+        from phaforce_bench.perf import format_plan_latency, run_plan_latency
 
-        results = {}
-        for method in ("dp", "dp_force"):
-            for profile, mode in (("cpu", "state"), ("paper", "state"), ("paper", "image")):
-                key = f"{method}_{profile}_{mode}_plan_ms"
-                results[key] = plan_latency(method, profile, mode, threads=args.threads)
-                print(f"{key}: {results[key]:.1f}")
-        record = _record(args, results)
-        if args.out:
-            atomic_write_json(args.out, record)
-        return
-    record = _record(args, run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size))
+        record = _record(args, run_plan_latency(threads=args.threads))
+        table = format_plan_latency(record["results"])
+    else:
+        record = _record(args, run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size))
+        table = format_perf(record["results"])
     print(f"{record['date']} | {record['machine']}\n`{record['command']}`\n")
-    print(format_perf(results))
+    print(table)
     if args.out:
         atomic_write_json(args.out, record)
         print(f"\nwrote {args.out}")

@@ -71,8 +71,10 @@ def format_perf(results):
     ])
 
 
-def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None):
-    """ms per Slow planning call (10 DDIM steps) of an untrained `method` network built with `profile`."""
+def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None, optimize=True):
+    """Median ms per Slow planning call (10 DDIM steps, batch 1) of an untrained `method` network
+    built with `profile`; optimize: the inference fast path that load_policy turns on. The median,
+    not the mean: on a shared 2-core VM a few calls are slowed by the neighbours."""
     import torch
 
     from phaforce_bench.policy import apply_profile
@@ -90,14 +92,43 @@ def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=No
         shapes.update({f"{c}_image": (84, 84, 3) for c in config.cameras})
     else:
         shapes["object_state"] = (10,)
-    policy = cls(config, shapes).eval()
+    policy = cls(config, shapes).eval().optimize_for_inference(optimize)
     n = config.n_obs_steps
     obs = {k: (rng.integers(0, 255, (n,) + s).astype(np.uint8) if k.endswith("_image")
                else rng.normal(size=(n,) + s).astype(np.float32)) for k, s in shapes.items()}
+    times = []
     with torch.inference_mode():
-        for _ in range(3):
+        for _ in range(3):  # the first call traces
             policy.plan(obs)
-        start = time.perf_counter()
         for _ in range(calls):
+            start = time.perf_counter()
             policy.plan(obs)
-    return 1000.0 * (time.perf_counter() - start) / calls
+            times.append(time.perf_counter() - start)
+    return 1000.0 * float(np.median(times))
+
+
+PLAN_CONFIGS = (("cpu", "state"), ("cpu", "image"), ("paper", "state"), ("paper", "image"))
+
+
+def run_plan_latency(methods=("dp", "dp_force"), threads=None, log=print):
+    """{method}_{profile}_{mode}_plan_ms for the fast path and _eager_plan_ms for the eager network."""
+    results = {}
+    for method in methods:
+        for profile, mode in PLAN_CONFIGS:
+            calls = 10 if profile == "paper" else 50
+            for suffix, optimize in (("plan_ms", True), ("eager_plan_ms", False)):
+                key = f"{method}_{profile}_{mode}_{suffix}"
+                results[key] = plan_latency(method, profile, mode, calls=calls, threads=threads, optimize=optimize)
+                log(f"{key}: {results[key]:.1f}")
+    return results
+
+
+def format_plan_latency(results, methods=("dp", "dp_force")):
+    rows = ["| network | obs | planning call (fast path) | eager network |", "|---|---|---|---|"]
+    for method in methods:
+        for profile, mode in PLAN_CONFIGS:
+            key = f"{method}_{profile}_{mode}"
+            if f"{key}_plan_ms" in results:
+                rows.append(f"| {method}, `{profile}` profile | {mode} | {results[key + '_plan_ms']:.1f} ms "
+                            f"| {results[key + '_eager_plan_ms']:.1f} ms |")
+    return "\n".join(rows)

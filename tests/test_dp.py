@@ -111,13 +111,26 @@ def test_plan_returns_an_absolute_chunk_of_env_actions():
 
 
 def test_save_then_load_gives_identical_actions_for_the_same_seed(tmp_path):
-    policy = make(DiffusionPolicyForceConcat, DPForceConfig).eval()
+    policy = make(DiffusionPolicyForceConcat, DPForceConfig).eval().optimize_for_inference()  # as load_policy
     save_policy(policy, tmp_path / "policy.pt", meta={"step": 3})
     loaded, meta = load_policy(tmp_path / "policy.pt")
     assert type(loaded) is DiffusionPolicyForceConcat and meta["step"] == 3
     a = policy.plan(obs_seq(), generator=torch.Generator().manual_seed(5))
     b = loaded.plan(obs_seq(), generator=torch.Generator().manual_seed(5))
     np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("cls,config_cls", [(DiffusionPolicy, DPConfig), (DiffusionPolicyForceConcat, DPForceConfig)])
+def test_the_inference_fast_path_plans_the_same_chunk_as_the_eager_network(cls, config_cls):
+    policy = make(cls, config_cls).eval()
+    eager = policy.plan(obs_seq(), generator=torch.Generator().manual_seed(2))
+    fast = policy.optimize_for_inference().plan(obs_seq(), generator=torch.Generator().manual_seed(2))
+    np.testing.assert_allclose(fast, eager, atol=1e-5)
+    with torch.no_grad():  # a weight update must reach the traced copy
+        policy.head.net.final[1].bias.add_(0.5)
+    np.testing.assert_allclose(policy.plan(obs_seq(), generator=torch.Generator().manual_seed(2)),
+                               policy.optimize_for_inference(False).plan(obs_seq(), generator=torch.Generator().manual_seed(2)),
+                               atol=1e-5)
 
 
 def test_a_checkpoint_of_another_method_or_a_corrupt_file_is_refused(tmp_path):

@@ -50,6 +50,62 @@ def test_unet_predicts_noise_of_the_action_chunk_shape():
     assert out.shape == (3, 16, 10)
 
 
+def test_the_split_film_equals_diffusion_policys_linear_over_the_concatenated_condition():
+    """Precomputing the observation half of FiLM is exact algebra, not an approximation."""
+    from torch.nn import functional as F
+
+    torch.manual_seed(0)
+    net = ConditionalUnet1D(action_dim=10, global_cond_dim=64, down_dims=(32, 64, 128))
+    step, obs = torch.randn(3, 128), torch.randn(3, 64)
+    for block, (scale, bias) in zip(net.blocks(), zip(*[iter(net.films(step, obs))] * 2)):
+        film = block.film(torch.cat((step, obs), dim=-1))  # DP's Linear(Mish(cat(step, obs)))
+        ref_scale, ref_bias = film.unsqueeze(-1).chunk(2, dim=1)
+        torch.testing.assert_close(scale, ref_scale)
+        torch.testing.assert_close(bias, ref_bias)
+    assert len(list(net.blocks())) * 2 == len(net.films(step, obs))
+
+
+def test_the_batch_one_matmul_convolution_equals_torchs():
+    from torch.nn import functional as F
+
+    from phaforce_bench.nn.unet1d import Conv1d
+
+    torch.manual_seed(0)
+    for c_in, c_out, kernel, length in ((10, 48, 5, 16), (192, 96, 5, 4), (48, 10, 1, 16)):
+        conv = Conv1d(c_in, c_out, kernel, padding=kernel // 2)
+        x = torch.randn(1, c_in, length)
+        with torch.no_grad():
+            out = conv(x)  # the im2col path
+        torch.testing.assert_close(out, F.conv1d(x, conv.weight, conv.bias, padding=kernel // 2), atol=1e-5, rtol=1e-5)
+
+
+def test_traced_ddim_sampling_follows_the_diffusers_scheduler_loop():
+    import copy
+
+    from phaforce_bench.nn.diffusion import DiffusionHead
+
+    torch.manual_seed(0)
+    head = DiffusionHead(10, 16, 32, down_dims=(32, 64, 128)).eval()
+    cond = torch.randn(1, 32)
+    eager = head.sample(cond, generator=torch.Generator().manual_seed(3))  # diffusers' step()
+    traced = head.optimize_for_inference().sample(cond, generator=torch.Generator().manual_seed(3))
+    torch.testing.assert_close(traced, eager, atol=1e-5, rtol=1e-5)
+    assert eager.abs().max() <= 1.0 + 1e-6  # clip_sample keeps the chunk in the normalised range
+    clone = copy.deepcopy(head)  # copies drop the trace and rebuild it
+    torch.testing.assert_close(clone.sample(cond, generator=torch.Generator().manual_seed(3)), traced)
+
+
+def test_traced_force_encoder_equals_the_eager_one():
+    enc = ForceEncoder(d_token=32, d_pooled=8, hidden=16).eval()
+    w = torch.randn(2, 36, 6)
+    with torch.no_grad():
+        eager = enc(w)
+        fast = enc.optimize_for_inference()(w)
+    for a, b in zip(fast, eager):
+        torch.testing.assert_close(a, b)
+    assert enc(w)[0].requires_grad  # with gradients on, the eager network runs
+
+
 def test_minmax_normalizer_maps_the_data_range_to_minus_one_one_and_back():
     import numpy as np
     import pytest

@@ -12,6 +12,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from phaforce_bench.nn.tracing import FrozenCopy, trace
+
 
 class CausalConv1d(nn.Conv1d):
     def __init__(self, c_in, c_out, kernel, dilation):
@@ -55,10 +57,35 @@ class ForceEncoder(nn.Module):
         self.to_pooled = nn.Linear(2 * hidden, d_pooled)  # f_t^emb in R^{d_f}
         self.receptive_field = 1 + 2 * (kernel - 1) * sum(dilations)
         self.d_token, self.d_pooled = d_token, d_pooled
+        self.traced = False
+        self._frozen = FrozenCopy()
+
+    def optimize_for_inference(self, enabled=True):
+        """Eval-mode, no-grad calls run a frozen trace of this encoder (phaforce_bench.nn.tracing)."""
+        self.traced = enabled
+        self._params = list(self.parameters())
+        self._frozen.clear()
+        return self
 
     def forward(self, wrench_hist):
+        if self.traced and not self.training and not torch.is_grad_enabled():
+            return self._frozen.get(lambda inputs: trace(_Eager(self), inputs), self._params, wrench_hist)(wrench_hist)
+        return self.encode(wrench_hist)
+
+    def encode(self, wrench_hist):
         h = self.blocks(self.inp(wrench_hist.transpose(1, 2)))  # (B, hidden, H_w)
         tokens = self.to_tokens(h.transpose(1, 2))  # (B, H_w, d)
         # Temporal pooling: the newest step (most reactive) beside the window mean (context).
         pooled = self.to_pooled(torch.cat((h[:, :, -1], h.mean(dim=2)), dim=-1))  # (B, d_f)
         return tokens, pooled
+
+
+class _Eager(nn.Module):
+    """ForceEncoder.encode as a module: what optimize_for_inference traces."""
+
+    def __init__(self, encoder):
+        super().__init__()
+        self.encoder = encoder
+
+    def forward(self, wrench_hist):
+        return self.encoder.encode(wrench_hist)

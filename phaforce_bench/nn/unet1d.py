@@ -2,12 +2,20 @@
 
 Residual Conv1d blocks (GroupNorm, Mish); every block is modulated by the global condition (the
 diffusion step embedding concatenated with the observation features) through FiLM scale and bias.
+
+Inference precomputes the modulations. A block's FiLM layer is Linear(Mish(cat(step, obs))); since
+Mish acts elementwise it splits exactly into W_step Mish(step) + (W_obs Mish(obs) + b), so
+`films(step_emb, global_cond)` broadcasts the K inference timesteps against the B observations once
+per planning call and `denoise(x, modulation)` is left with the convolutions. On a CPU at batch 1 that
+removes a third of the ops of each denoising step, and at the paper's size the observation half of
+the FiLM weights (~45 % of the network) is read once instead of ten times.
 """
 
 import math
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 
 class SinusoidalPosEmb(nn.Module):
@@ -22,12 +30,32 @@ class SinusoidalPosEmb(nn.Module):
         return torch.cat((args.sin(), args.cos()), dim=-1)
 
 
+class Conv1d(nn.Conv1d):
+    """nn.Conv1d (same parameters) that runs a single-sample inference call as one im2col matmul.
+
+    At batch 1 and horizons of 4-16 steps PyTorch's CPU convolution spends more time in setup than in
+    arithmetic (measured: a 192-channel, 4-step, kernel-5 conv takes ~70 us, the same product as one
+    addmm ~28 us). Training and batched calls use the library convolution.
+    """
+
+    def forward(self, x):
+        if (torch.is_grad_enabled() or x.shape[0] != 1 or self.stride != (1,) or self.dilation != (1,)
+                or self.groups != 1 or self.padding_mode != "zeros" or isinstance(self.padding, str)):
+            return super().forward(x)
+        pad, k = self.padding[0], self.kernel_size[0]
+        cols = F.pad(x[0], (pad, pad)).unfold(1, k, 1)  # (C_in, T, k)
+        cols = cols.permute(1, 0, 2).reshape(cols.shape[1], -1)  # (T, C_in * k), matching the weight layout
+        weight = self.weight.reshape(self.out_channels, -1).t()
+        out = cols @ weight if self.bias is None else torch.addmm(self.bias, cols, weight)
+        return out.t()[None]  # (1, C_out, T)
+
+
 class Conv1dBlock(nn.Module):
     """Conv1d -> GroupNorm -> Mish.  x: (B, C_in, T) -> (B, C_out, T)."""
 
     def __init__(self, c_in, c_out, kernel, groups=8):
         super().__init__()
-        self.block = nn.Sequential(nn.Conv1d(c_in, c_out, kernel, padding=kernel // 2), nn.GroupNorm(groups, c_out),
+        self.block = nn.Sequential(Conv1d(c_in, c_out, kernel, padding=kernel // 2), nn.GroupNorm(groups, c_out),
                                    nn.Mish())
 
     def forward(self, x):
@@ -35,20 +63,26 @@ class Conv1dBlock(nn.Module):
 
 
 class ConditionalResidualBlock1D(nn.Module):
-    """Two Conv1dBlocks with FiLM from the condition between them.  x: (B, C_in, T), cond: (B, D) -> (B, C_out, T)."""
+    """Two Conv1dBlocks with FiLM between them.  x: (B, C_in, T), scale and bias (B, C_out, 1) -> (B, C_out, T)."""
 
     def __init__(self, c_in, c_out, cond_dim, kernel=5, groups=8):
         super().__init__()
         self.blocks = nn.ModuleList([Conv1dBlock(c_in, c_out, kernel, groups), Conv1dBlock(c_out, c_out, kernel, groups)])
         self.film = nn.Sequential(nn.Mish(), nn.Linear(cond_dim, 2 * c_out))  # per-channel scale and bias
-        self.residual = nn.Conv1d(c_in, c_out, 1) if c_in != c_out else nn.Identity()
+        self.residual = Conv1d(c_in, c_out, 1) if c_in != c_out else nn.Identity()
         self.c_out = c_out
 
-    def forward(self, x, cond):
-        out = self.blocks[0](x)
-        scale, bias = self.film(cond).unsqueeze(-1).chunk(2, dim=1)
-        out = self.blocks[1](scale * out + bias)
-        return out + self.residual(x)
+    def film_terms(self, step_emb, obs_cond):
+        """FiLM (scale, bias), each (..., C_out, 1): step_emb (..., D_step) and obs_cond (..., Dg) broadcast."""
+        linear, d_step = self.film[1], step_emb.shape[-1]
+        film = (F.linear(F.mish(step_emb), linear.weight[:, :d_step])
+                + F.linear(F.mish(obs_cond), linear.weight[:, d_step:], linear.bias))
+        scale, bias = film.unsqueeze(-1).chunk(2, dim=-2)
+        return scale, bias
+
+    def forward(self, x, scale, bias):
+        out = torch.addcmul(bias, scale, self.blocks[0](x))  # FiLM: scale * h + bias
+        return self.blocks[1](out) + self.residual(x)
 
 
 class ConditionalUnet1D(nn.Module):
@@ -83,22 +117,41 @@ class ConditionalUnet1D(nn.Module):
                 nn.ConvTranspose1d(c_out, c_out, 4, 2, 1),
             ]))
         self.final = nn.Sequential(Conv1dBlock(down_dims[0], down_dims[0], kernel, groups),
-                                   nn.Conv1d(down_dims[0], action_dim, 1))
+                                   Conv1d(down_dims[0], action_dim, 1))
         self.downsample_factor = 2 ** (len(down_dims) - 1)
 
+    def blocks(self):
+        """The conditional residual blocks, in the order denoise() applies them."""
+        for stage in (*self.down, self.mid, *self.up):
+            yield from (m for m in stage if isinstance(m, ConditionalResidualBlock1D))
+
+    def films(self, step_emb, global_cond):
+        """The modulation of every block, a flat list [scale_1, bias_1, scale_2, ...].
+
+        step_emb (..., D_step) and global_cond (..., Dg) broadcast: (B, .) with (B, .) in training,
+        (K, 1, .) with (1, B, .) to precompute K inference timesteps for B observations.
+        """
+        return [term for block in self.blocks() for term in block.film_terms(step_emb, global_cond)]
+
     def forward(self, x, timestep, global_cond):
+        return self.denoise(x, self.films(self.step_embed(timestep.expand(x.shape[0])), global_cond))
+
+    def denoise(self, x, modulation: list[torch.Tensor]):
+        """x (B, T, Da) with the films() of its timestep and condition -> predicted noise (B, T, Da)."""
         if x.shape[1] % self.downsample_factor:
             raise ValueError(f"horizon {x.shape[1]} is not divisible by {self.downsample_factor}")
+        films = iter(modulation)
         x = x.transpose(1, 2)  # (B, Da, T)
-        cond = torch.cat((self.step_embed(timestep.expand(x.shape[0])), global_cond), dim=-1)
         skips = []
         for res1, res2, down in self.down:
-            x = res2(res1(x, cond), cond)
+            x = res1(x, next(films), next(films))
+            x = res2(x, next(films), next(films))
             skips.append(x)
             x = down(x)
         for block in self.mid:
-            x = block(x, cond)
+            x = block(x, next(films), next(films))
         for res1, res2, up in self.up:
             x = torch.cat((x, skips.pop()), dim=1)
-            x = up(res2(res1(x, cond), cond))
+            x = res1(x, next(films), next(films))
+            x = up(res2(x, next(films), next(films)))
         return self.final(x).transpose(1, 2)

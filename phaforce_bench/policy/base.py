@@ -117,6 +117,15 @@ class Policy(nn.Module):
     def reset(self):
         """Clear per-episode state (called by the executor at the start of each episode)."""
 
+    def optimize_for_inference(self, enabled=True):
+        """Let every submodule that offers one switch to its inference-time fast path (e.g. the
+        diffusion head's frozen denoiser). Outputs stay those of the eager network; load_policy
+        turns this on, training never uses it."""
+        for module in self.modules():
+            if module is not self and hasattr(module, "optimize_for_inference"):
+                module.optimize_for_inference(enabled)
+        return self
+
     def loss(self, batch):
         raise NotImplementedError(f"{type(self).__name__} must implement loss(batch)")
 

@@ -71,5 +71,5 @@ def load_policy(path, method=None):
         policy.load_state_dict(payload["state_dict"], strict=True)
     except RuntimeError as e:
         raise ValueError(f"{path}: weights do not match the {payload['method']!r} network: {e}") from None
-    policy.eval()
+    policy.eval().optimize_for_inference()
     return policy, payload.get("meta", {})
