@@ -67,26 +67,11 @@ def _cmd_validity(args):
 
 
 def _cmd_train(args):
-    from phaforce_bench.data import SequenceDataset, split_demos
-    from phaforce_bench.policy import apply_profile
-    from phaforce_bench.policy.checkpoint import policy_class
-    from phaforce_bench.spec import get_task
-    from phaforce_bench.train import train
+    from phaforce_bench.train import train_method
 
-    spec = get_task(args.task)
-    cls = policy_class(args.method)
-    config = apply_profile(cls.config_class(), args.profile)
-    if args.steps:
-        config = type(config).from_dict({**config.to_dict(), "train_steps": args.steps})
-    train_demos, val_demos = split_demos(args.data, val_fraction=0.1, seed=config.seed)
-    kw = dict(task=spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
-              horizon=config.horizon, wrench_window=config.wrench_window,
-              contact_future_window=config.contact_future_window, phase_offset=config.phase_offset)
-    train_data = SequenceDataset(args.data, demos=train_demos, **kw)
-    val_data = SequenceDataset(args.data, demos=val_demos, **kw) if val_demos else None
-    policy = cls(config, train_data.shapes())
-    policy.fit_normalizer(train_data.stats())
-    summary = train(policy, train_data, args.out, val_data=val_data, resume=args.resume)
+    overrides = {"train_steps": args.steps} if args.steps else None
+    _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
+                              overrides=overrides, resume=args.resume)
     print(json.dumps(summary))
 
 

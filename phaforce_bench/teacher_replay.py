@@ -16,14 +16,18 @@ comes from the TaskSpec.
 The integrator leaks only out of contact (lambda_t = 1 - (1 - lambda)(1 - p_t^c), see phaforce_bench/fast.py):
 in firm contact it is a pure integral, so the 3.4 cm offset that the raised wiping board needs leaves no
 steady force error.
+
+The replay is a Policy (NominalTeacherPolicy) run by the slow-fast executor, the loop every method uses.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
-from phaforce_bench.rollout import Episode, rollout
+from phaforce_bench.executor import ExecutorConfig, run_episode
+from phaforce_bench.fast import DEFAULT_LEAK
+from phaforce_bench.policy.base import FastOutput, Policy, PolicyConfig
+from phaforce_bench.rollout import Episode
 
 CONTACT_FORCE_CENTER = 2.0  # N: |F| at which p_t^c = 0.5
 CONTACT_FORCE_WIDTH = 0.5  # N: logistic width (p^c = 0.12 at 1 N, 0.88 at 3 N)
@@ -59,49 +63,51 @@ def _validate(spec, nominal_actions, phase_schedule):
     return actions, schedule
 
 
-class _NominalReplay:
-    """An actor (see rollout.rollout) that plays a nominal trajectory, optionally with the teacher as Fast corrector."""
+class NominalTeacherPolicy(Policy):
+    """The nominal trajectory as the Slow plan and, with `teacher`, the task's teacher as the Fast
+    corrector: the teacher-as-corrector check run through the slow-fast executor like any method.
 
-    done_reason = "end_of_nominal"
+    plan() returns the nominal slice a_{t:t+H_a-1} (held at its last step past the end); correct()
+    returns delta_xi_t = p_t^c sum_k p_t^(k) delta_xi*_{t,k} with p_t the one-hot of the schedule's
+    phase at t. Run it with latency_steps = 0 (no network thinks here), so the executing chunk is
+    always the latest plan and t = planned_at + chunk_index.
+    """
 
-    def __init__(self, spec, actions, schedule, integrator, contact_prob_fn):
+    name = "nominal_teacher"
+
+    def __init__(self, spec, actions, schedule, replan_every, teacher=True, contact_prob_fn=contact_prob_from_wrench,
+                 horizon=16):
+        super().__init__(PolicyConfig(method=self.name, obs_mode="state", n_obs_steps=1, horizon=horizon), shapes={})
         self.spec, self.actions, self.schedule = spec, actions, schedule
-        self.integrator, self.contact_prob_fn = integrator, contact_prob_fn
-        self.probs, self.deltas, self.offsets = [], [], []
+        self.replan_every, self.has_corrector, self.contact_prob_fn = replan_every, teacher, contact_prob_fn
 
-    def reset(self, obs):
-        self.t, self.done = 0, False
-        if self.integrator is not None:
-            self.integrator.reset()
+    def reset(self):
+        self.t, self.planned_at = 0, 0
 
-    def act(self, obs):
-        nominal = self.actions[self.t]
-        k = int(self.schedule[self.t]) if self.schedule is not None else 0
-        self.phase = self.spec.phase_names[k]
-        action = nominal
-        if self.integrator is not None:
-            wrench = obs["wrench"]
-            p_c = self.contact_prob_fn(wrench)  # p_t^c
-            delta_xi = self.spec.mixed_teacher(wrench, self.spec.one_hot(k), p_c)  # delta_xi_t
-            self.integrator.update(delta_xi, contact_prob=p_c)
-            action = self.integrator.compose(nominal)  # T_t = T_slow o Delta T_fast
-            self.probs.append(p_c)
-            self.deltas.append(delta_xi)
-            self.offsets.append(self.integrator.offset.copy())
-        self.t += 1
-        self.done = self.t >= len(self.actions)
-        return action
+    def plan(self, obs_seq):
+        self.planned_at = self.t
+        idx = np.minimum(np.arange(self.t, self.t + self.config.horizon), len(self.actions) - 1)
+        self.t += self.replan_every
+        return self.actions[idx]
+
+    def correct(self, obs, slow_action, chunk_index):
+        k = int(self.schedule[min(self.planned_at + chunk_index, len(self.schedule) - 1)])
+        wrench = obs["wrench_hist"][-1, -1].astype(np.float64)  # the newest sample
+        p_c = self.contact_prob_fn(wrench)  # p_t^c
+        belief = self.spec.one_hot(k)
+        return FastOutput(delta_xi=self.spec.mixed_teacher(wrench, belief, p_c), contact_prob=p_c, phase_belief=belief)
 
 
-def _replay(env, spec, actions, schedule, seed, integrator, contact_prob_fn):
-    actor = _NominalReplay(spec, actions, schedule, integrator, contact_prob_fn)
-    episode = rollout(env, spec, lambda: actor, seed, record_images=False, max_steps=len(actions))
-    zeros = np.zeros((episode.length, 6))
+def _replay(env, spec, actions, schedule, seed, teacher, leak=DEFAULT_LEAK, contact_prob_fn=contact_prob_from_wrench):
+    config = ExecutorConfig(latency_steps=0, leak=leak)
+    policy = NominalTeacherPolicy(spec, actions, schedule, config.replan_every, teacher, contact_prob_fn)
+    episode, records = run_episode(env, spec, policy, seed, config, max_steps=len(actions))
+    n = episode.length
     return TeacherReplay(
         episode=episode,
-        contact_prob=np.array(actor.probs) if integrator else np.zeros(episode.length),
-        delta_xi=np.stack(actor.deltas) if integrator else zeros,
-        offset=np.stack(actor.offsets) if integrator else zeros,
+        contact_prob=np.array(records["contact_prob"][:n]) if teacher else np.zeros(n),
+        delta_xi=np.stack(records["delta_xi"][:n]),
+        offset=np.stack(records["offset"][:n]),
     )
 
 
@@ -122,13 +128,13 @@ def replay_with_teacher(env, spec, nominal_actions, phase_schedule, seed=None, l
     actions, schedule = _validate(spec, nominal_actions, phase_schedule)
     if phase_schedule is None:
         raise ValueError("phase_schedule is required: the teacher is routed by the nominal trajectory's phases")
-    return _replay(env, spec, actions, schedule, seed, ResidualIntegrator(leak=leak), contact_prob_fn)
+    return _replay(env, spec, actions, schedule, seed, True, leak, contact_prob_fn)
 
 
 def replay_open_loop(env, spec, nominal_actions, phase_schedule=None, seed=None):
     """Execute `nominal_actions` unchanged (no corrector): what a policy that memorised the demonstration does."""
     actions, schedule = _validate(spec, nominal_actions, phase_schedule)
-    return _replay(env, spec, actions, schedule, seed, None, None)
+    return _replay(env, spec, actions, schedule, seed, False)
 
 
 def shift_replay_figures(nominal_spec, shifted_spec, seeds, leak=DEFAULT_LEAK):

@@ -477,6 +477,39 @@ def train(policy, train_data, out_dir, config=None, val_data=None, resume=False,
     return summary
 
 
+def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
+                 log=print):
+    """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
+
+    The demonstrations are split 90 / 10 into training and validation (seeded by the config), the
+    normaliser is fitted on the training split, and `train` runs. overrides: config fields set on top
+    of the profile (e.g. {"train_steps": 800}). task: a registered task name or TaskSpec; the
+    dataset must be of that task (default: the task the file records). Returns (policy, summary).
+    """
+    from phaforce_bench.data import SequenceDataset, split_demos
+    from phaforce_bench.dataset import read_metadata
+    from phaforce_bench.policy import apply_profile
+    from phaforce_bench.policy.checkpoint import policy_class
+    from phaforce_bench.spec import TaskSpec, get_task
+
+    cls = policy_class(method)
+    config = apply_profile(cls.config_class(), profile)
+    if overrides:
+        config = type(config).from_dict({**config.to_dict(), **overrides})
+    task = read_metadata(data)["task"] if task is None else task
+    spec = task if isinstance(task, TaskSpec) else get_task(task)
+    train_demos, val_demos = split_demos(data, val_fraction=0.1, seed=config.seed)
+    kw = dict(task=spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
+              horizon=config.horizon, wrench_window=config.wrench_window,
+              contact_future_window=config.contact_future_window, phase_offset=config.phase_offset)
+    train_data = SequenceDataset(data, demos=train_demos, **kw)
+    val_data = SequenceDataset(data, demos=val_demos, **kw) if val_demos else None
+    policy = cls(config, train_data.shapes())
+    policy.fit_normalizer(train_data.stats())
+    summary = train(policy, train_data, out_dir, val_data=val_data, resume=resume, progress=progress, log=log)
+    return policy, summary
+
+
 def _check_config(config, train_data):
     for name in ("batch_size", "train_steps", "checkpoint_every"):
         if getattr(config, name) < 1:
