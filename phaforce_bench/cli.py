@@ -25,11 +25,22 @@ def _cmd_perf(args):
     from phaforce_bench.io import atomic_write_json
     from phaforce_bench.perf import format_perf, run_perf
 
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
     if args.plan:
         from phaforce_bench.perf import format_plan_latency, run_plan_latency
 
         record = _record(args, run_plan_latency(threads=args.threads))
         table = format_plan_latency(record["results"])
+    elif args.train:
+        from phaforce_bench.perf import format_train_throughput, run_train_throughput
+
+        if not (args.state_data and args.image_data):
+            raise SystemExit("perf --train needs --state-data and --image-data (datasets from phaforce-bench collect)")
+        record = _record(args, run_train_throughput(args.state_data, args.image_data))
+        table = format_train_throughput(record["results"])
     else:
         record = _record(args, run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps, size=args.size))
         table = format_perf(record["results"])
@@ -69,7 +80,7 @@ def _cmd_validity(args):
 def _cmd_train(args):
     from phaforce_bench.train import train_method
 
-    overrides = {"train_steps": args.steps} if args.steps else None
+    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v}
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
                               overrides=overrides, resume=args.resume)
     print(json.dumps(summary))
@@ -157,6 +168,7 @@ def build_parser():
     p.add_argument("--profile", default="cpu", help="smoke, quick, cpu or paper")
     p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
     p.add_argument("--steps", type=int, help="override the profile's training steps")
+    p.add_argument("--obs", choices=("state", "image"), help="override the profile's observation mode")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
     p.set_defaults(func=_cmd_train)
 
@@ -177,13 +189,16 @@ def build_parser():
     p.add_argument("--out", help="also write the figures as JSON here")
     p.set_defaults(func=_cmd_validity)
 
-    p = sub.add_parser("perf", help="measure simulation and rendering speed")
+    p = sub.add_parser("perf", help="measure simulation, rendering, planning (--plan) or training (--train) speed")
     p.add_argument("--physics-steps", type=int, default=960)
     p.add_argument("--camera-steps", type=int, default=240)
     p.add_argument("--size", type=int, default=84, help="camera image size in pixels")
     p.add_argument("--out", help="also write the figures as JSON here")
     p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
-    p.add_argument("--threads", type=int, help="torch threads for --plan")
+    p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
+    p.add_argument("--state-data", help="--train: a state-mode dataset")
+    p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")
+    p.add_argument("--threads", type=int, help="torch threads for --plan / --train")
     p.set_defaults(func=_cmd_perf)
 
     p = sub.add_parser("snapshot", help="save one image from each camera")

@@ -17,6 +17,7 @@ and records per step what the metrics and plots need.
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from phaforce_bench.data import obs_from_history
 from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
@@ -111,7 +112,13 @@ class SlowFastActor:
 
 
 def run_episode(env, spec, policy, seed, config=None, record_images=False, max_steps=None):
-    """One evaluation episode of `policy` on `env`: (Episode, the executor's per-step records)."""
+    """One evaluation episode of `policy` on `env`: (Episode, the executor's per-step records).
+
+    `seed` fixes the env's reset and the policy's sampling noise: the torch RNG is seeded with it
+    inside a fork, so an episode is reproducible and the caller's RNG state is left as it was.
+    """
     actor = SlowFastActor(policy, spec, config)
-    episode = rollout(env, spec, lambda: actor, seed, record_images=record_images, max_steps=max_steps)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        episode = rollout(env, spec, lambda: actor, seed, record_images=record_images, max_steps=max_steps)
     return episode, actor.records

@@ -132,3 +132,44 @@ def format_plan_latency(results, methods=("dp", "dp_force")):
                 rows.append(f"| {method}, `{profile}` profile | {mode} | {results[key + '_plan_ms']:.1f} ms "
                             f"| {results[key + '_eager_plan_ms']:.1f} ms |")
     return "\n".join(rows)
+
+
+# (profile, obs mode, training steps timed): image steps are ~100x dearer than state steps on a CPU.
+TRAIN_CONFIGS = (("cpu", "state", 200), ("cpu", "image", 6), ("paper", "image", 4))
+
+
+def train_throughput(method, data, profile, obs_mode, steps, log=print):
+    """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data`,
+    through the real training loop (phaforce_bench.train.train_method) in a scratch folder; the
+    dataset load is timed apart."""
+    import tempfile
+
+    from phaforce_bench.train import train_method
+
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        _, summary = train_method(method, data, tmp, profile=profile, progress=False, log=lambda *a, **k: None,
+                                  overrides={"obs_mode": obs_mode, "train_steps": steps, "checkpoint_every": steps,
+                                             "warmup_steps": 1})
+        total = time.perf_counter() - start
+    return {"samples_per_s": summary["samples_per_s"], "train_wall_s": summary["wall_time_s"],
+            "setup_s": total - summary["wall_time_s"], "steps": steps}
+
+
+def run_train_throughput(state_data, image_data, methods=("dp", "dp_force"), log=print):
+    results = {}
+    for method in methods:
+        for profile, mode, steps in TRAIN_CONFIGS:
+            key = f"{method}_{profile}_{mode}"
+            results[key] = train_throughput(method, state_data if mode == "state" else image_data, profile, mode, steps)
+            log(f"{key}: {results[key]['samples_per_s']:.1f} samples/s ({steps} steps)")
+    return results
+
+
+def format_train_throughput(results):
+    rows = ["| network | obs | samples/s | steps timed | dataset load |", "|---|---|---|---|---|"]
+    for key, r in results.items():
+        method, profile, mode = key.rsplit("_", 2)
+        rows.append(f"| {method}, `{profile}` profile | {mode} | {r['samples_per_s']:.1f} | {r['steps']} "
+                    f"| {r['setup_s']:.0f} s |")
+    return "\n".join(rows)

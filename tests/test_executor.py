@@ -79,3 +79,26 @@ def test_a_latency_longer_than_the_chunk_is_refused():
         SlowFastActor(ChunkPolicy(), SPEC, ExecutorConfig(latency_steps=14))
     with pytest.raises(ValueError, match="plan_freq"):
         ExecutorConfig(plan_freq=5)
+
+
+class NoisyPolicy(ChunkPolicy):
+    """Draws its chunk offsets from torch's global RNG, as a diffusion sampler does."""
+
+    def plan(self, obs_seq):
+        import torch
+
+        chunk = super().plan(obs_seq)
+        chunk[:, :3] += 1e-3 * torch.randn(16, 3).double().numpy()
+        return chunk
+
+
+def test_an_episode_is_reproducible_from_its_seed_and_leaves_the_callers_rng_alone(env):
+    import torch
+
+    torch.manual_seed(123)
+    before = torch.randn(3)
+    torch.manual_seed(123)
+    runs = [run_episode(env, SPEC, NoisyPolicy(), seed=s, max_steps=12)[0].actions for s in (5, 5, 6)]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert not np.allclose(runs[0], runs[2])
+    np.testing.assert_array_equal(torch.randn(3), before)
