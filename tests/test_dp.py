@@ -146,6 +146,7 @@ def test_a_checkpoint_of_another_method_or_a_corrupt_file_is_refused(tmp_path):
         load_policy(tmp_path / "x.pt")
 
 
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol")  # the hostile file's own protocol
 def test_a_checkpoint_that_would_run_code_is_not_executed(tmp_path):
     import pickle
 

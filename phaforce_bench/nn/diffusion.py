@@ -50,7 +50,7 @@ class DiffusionHead(nn.Module):
         ~7 s instead of ~1.5 s. Training always uses the eager network.
         """
         self.traced = enabled
-        self._params = list(self.net.parameters())
+        self._params = [*self.net.parameters(), *self.net.buffers()]  # what the frozen copy bakes in
         self._sampler.clear()
         return self
 

@@ -63,7 +63,7 @@ class ForceEncoder(nn.Module):
     def optimize_for_inference(self, enabled=True):
         """Eval-mode, no-grad calls run a frozen trace of this encoder (phaforce_bench.nn.tracing)."""
         self.traced = enabled
-        self._params = list(self.parameters())
+        self._params = [*self.parameters(), *self.buffers()]  # what the frozen copy bakes in
         self._frozen.clear()
         return self
 

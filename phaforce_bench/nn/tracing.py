@@ -30,7 +30,7 @@ class FrozenCopy:
 
     def get(self, build, params, *inputs, key=()):
         """The frozen `build(inputs)` (a TorchScript module, e.g. trace(...)) for these example inputs
-        (tensors or lists of tensors), up to date with `params`, the weights it reads."""
+        (tensors or lists of tensors), up to date with `params`, the parameters and buffers it reads."""
         full_key = (key, _describe(inputs), tuple(p._version for p in params))
         if self._cache is None or self._cache[0] != full_key:
             with warnings.catch_warnings():  # TorchScript deprecation; tracer warnings on shape checks
