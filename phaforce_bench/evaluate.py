@@ -2,6 +2,10 @@
 
 Prints the success rate with its 95 % Wilson interval and the task's metrics, and writes one JSONL
 line per trial (seed, outcome, metrics, failure reason), flushed as each trial ends.
+
+Every trial also records `phase_reached`: the furthest of the task's declared phases that its
+labeller finds in the trial's own signals (the phases are declared in execution order). A failure
+reads e.g. "horizon in phase 'pick'": where in the task the policy stopped making progress.
 """
 
 import json
@@ -42,13 +46,15 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     for i in range(trials):
         episode, rec = run_episode(env, spec, policy, seed + i, config=executor_config or ExecutorConfig(),
                                    record_images=bool(video) and i == 0)
+        phases = spec.labeller(episode.signals, episode.geometry)[1]
         metrics = {}
         if spec.episode_metrics:
-            phases = spec.labeller(episode.signals, episode.geometry)[1]
             metrics = {k: float(v) for k, v in spec.episode_metrics(episode.evaluations, phases).items()}
+        reached = spec.phase_names[int(np.max(phases))]
         row = {"trial": i, "seed": seed + i, "success": bool(episode.success), "length": episode.length,
-               "termination_reason": episode.termination_reason,
-               "failure_reason": None if episode.success else episode.termination_reason, "metrics": metrics}
+               "termination_reason": episode.termination_reason, "phase_reached": reached,
+               "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
+               "metrics": metrics}
         results.append(row)
         if out:
             with out.open("a") as f:
@@ -59,7 +65,12 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     env.close()
     k = sum(r["success"] for r in results)
     lo, hi = wilson_interval(k, trials)
+    failed_in = {p: sum(1 for r in results if not r["success"] and r["phase_reached"] == p) for p in spec.phase_names}
     summary = {"task": spec.name, "trials": trials, "successes": k, "success_rate": k / trials, "wilson95": [lo, hi],
-               "metrics": {m: float(np.nanmean([r["metrics"][m] for r in results])) for m in results[0]["metrics"]}}
+               "metrics": {m: float(np.nanmean([r["metrics"][m] for r in results])) for m in results[0]["metrics"]},
+               "failures_by_phase_reached": {p: n for p, n in failed_in.items() if n}}
     log(f"{spec.name}: SR {format_rate(k, trials)}" + "".join(f"; {m} {v:.3g}" for m, v in summary["metrics"].items()))
+    if summary["failures_by_phase_reached"]:
+        log("failures by the furthest phase reached: "
+            + ", ".join(f"{p} {n}" for p, n in summary["failures_by_phase_reached"].items()))
     return summary

@@ -1,0 +1,42 @@
+"""`phaforce-bench eval`'s engine: per-trial JSONL, the summary, and where failures stop."""
+
+import json
+
+import numpy as np
+
+from phaforce_bench.evaluate import evaluate
+from phaforce_bench.policy import Policy, PolicyConfig
+from phaforce_bench.spec import get_task
+from tests import tiny_task  # noqa: F401  (registers table-press)
+
+SPEC = get_task("table-press")
+
+
+class HoverPolicy(Policy):
+    """Holds the start pose: never touches the table, so every trial fails in 'approach'."""
+
+    name = "test-hover"
+
+    def __init__(self):
+        super().__init__(PolicyConfig(obs_mode="state"), {})
+
+    def plan(self, obs_seq):
+        pose = obs_seq["proprio"][-1]
+        return np.tile(np.array([*pose[:3], 1.0, 0.0, 0.0, 0.0, pose[9]]), (16, 1))
+
+
+def quiet(*args, **kwargs):
+    pass
+
+
+def test_each_trial_is_a_jsonl_line_and_a_failure_names_the_phase_it_stopped_in(tmp_path):
+    path = tmp_path / "eval.jsonl"
+    summary = evaluate(HoverPolicy(), SPEC, trials=2, seed=7, jsonl=path, log=quiet)
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [r["seed"] for r in rows] == [7, 8] and [r["trial"] for r in rows] == [0, 1]
+    for r in rows:
+        assert not r["success"] and r["length"] == SPEC.horizon and r["termination_reason"] == "horizon"
+        assert r["phase_reached"] == "approach" and r["failure_reason"] == "horizon in phase 'approach'"
+    assert summary["successes"] == 0 and summary["success_rate"] == 0.0
+    assert summary["failures_by_phase_reached"] == {"approach": 2}
+    assert 0.0 <= summary["wilson95"][0] < summary["wilson95"][1] < 0.9
