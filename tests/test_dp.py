@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from diffusers.optimization import get_cosine_schedule_with_warmup
 
 from baselines.dp.configuration_dp import DPConfig
 from baselines.dp.modeling_dp import DiffusionPolicy
@@ -56,6 +57,8 @@ def overfit(policy, steps, lr=1e-3):
     torch.manual_seed(1)
     batch = smooth_batch(2)
     opt = torch.optim.AdamW(policy.parameters(), lr=lr)
+    # The trainer's schedule (diffusers' cosine with warm-up): a constant lr leaves the loss noisy at the end.
+    schedule = get_cosine_schedule_with_warmup(opt, num_warmup_steps=min(50, steps // 10), num_training_steps=steps)
 
     def mean_loss(n=64):
         with torch.no_grad():
@@ -67,6 +70,7 @@ def overfit(policy, steps, lr=1e-3):
         opt.zero_grad()
         loss.backward()
         opt.step()
+        schedule.step()
     return before, mean_loss()
 
 
