@@ -76,7 +76,8 @@ def overfit(policy, steps, lr=1e-3):
 
 @pytest.mark.slow
 def test_the_loss_falls_tenfold_when_overfitting_one_tiny_batch():
-    """~7 min on one core (pytest -m slow): DP's U-Net at (128, 256, 512) memorises two chunks."""
+    """~8 min on one core (pytest -m slow): DP's U-Net at (128, 256, 512) memorises two chunks
+    (measured 1.096 -> 0.006 with the cosine schedule; 0.106-0.111 with a constant lr, too close to 10x)."""
     torch.manual_seed(0)
     config = replace(apply_profile(DPConfig(), "smoke"), unet_down_dims=(128, 256, 512), d_model=256)
     policy = DiffusionPolicy(config, SHAPES)
