@@ -32,7 +32,7 @@ def _cmd_perf(args):
     if args.plan:
         from phaforce_bench.perf import format_plan_latency, run_plan_latency
 
-        record = _record(args, run_plan_latency(threads=args.threads))
+        record = _record(args, run_plan_latency())  # threads set above
         table = format_plan_latency(record["results"])
     elif args.train:
         from phaforce_bench.perf import format_train_throughput, run_train_throughput

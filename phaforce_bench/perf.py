@@ -138,7 +138,7 @@ def format_plan_latency(results, methods=("dp", "dp_force")):
 TRAIN_CONFIGS = (("cpu", "state", 200), ("cpu", "image", 6), ("paper", "image", 4))
 
 
-def train_throughput(method, data, profile, obs_mode, steps, log=print):
+def train_throughput(method, data, profile, obs_mode, steps):
     """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data`,
     through the real training loop (phaforce_bench.train.train_method) in a scratch folder; the
     dataset load is timed apart."""

@@ -10,7 +10,7 @@ from diffusers import DDIMScheduler
 from torch import nn
 from torch.nn import functional as F
 
-from phaforce_bench.nn.tracing import FrozenCopy, trace
+from phaforce_bench.nn.tracing import FrozenInference, trace
 from phaforce_bench.nn.unet1d import ConditionalUnet1D
 
 TRAIN_STEPS = 100  # DDIM / DDPM training timesteps
@@ -22,7 +22,7 @@ def make_scheduler(train_steps=TRAIN_STEPS):
                          prediction_type="epsilon", clip_sample=True, set_alpha_to_one=True, steps_offset=0)
 
 
-class DiffusionHead(nn.Module):
+class DiffusionHead(FrozenInference, nn.Module):
     """p(a_{t:t+H_a-1} | cond).  loss(actions (B, H, Da), cond (B, Dg)) -> scalar; sample(cond (B, Dg)) -> (B, H, Da)."""
 
     def __init__(self, action_dim, horizon, cond_dim, down_dims=(256, 512, 1024), train_steps=TRAIN_STEPS,
@@ -31,8 +31,6 @@ class DiffusionHead(nn.Module):
         self.action_dim, self.horizon, self.inference_steps = action_dim, horizon, inference_steps
         self.net = ConditionalUnet1D(action_dim, cond_dim, down_dims=down_dims)
         self.scheduler = make_scheduler(train_steps)
-        self.traced = False  # optimize_for_inference(): sample through a frozen TorchScript loop
-        self._sampler = FrozenCopy()
 
     def loss(self, actions, cond):
         noise = torch.randn_like(actions)
@@ -49,17 +47,14 @@ class DiffusionHead(nn.Module):
         loop). One step is traced and the loop around it scripted: tracing the unrolled loop takes
         ~7 s instead of ~1.5 s. Training always uses the eager network.
         """
-        self.traced = enabled
-        self._params = [*self.net.parameters(), *self.net.buffers()]  # what the frozen copy bakes in
-        self._sampler.clear()
-        return self
+        return super().optimize_for_inference(enabled)
 
     @torch.no_grad()
     def sample(self, cond, generator=None):
         x = torch.randn((cond.shape[0], self.horizon, self.action_dim), generator=generator, device=cond.device)
         self.scheduler.set_timesteps(self.inference_steps)
-        if self.traced and not self.training:
-            return self._sampler.get(self._build_sampler, self._params, x, cond, key=self.inference_steps)(x, cond)
+        if self.use_frozen():
+            return self.frozen(self._build_sampler, x, cond, key=self.inference_steps)(x, cond)
         timesteps = self.scheduler.timesteps
         # FiLM modulations of all K steps at once: each entry (K, B, C, 1).
         films = self.net.films(self.net.step_embed(timesteps.to(cond.device))[:, None], cond[None])

@@ -12,7 +12,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from phaforce_bench.nn.tracing import FrozenCopy, trace
+from phaforce_bench.nn.tracing import FrozenInference, trace
 
 
 class CausalConv1d(nn.Conv1d):
@@ -46,7 +46,7 @@ class TemporalBlock(nn.Module):
         return F.mish(out + x)
 
 
-class ForceEncoder(nn.Module):
+class ForceEncoder(FrozenInference, nn.Module):
     """TCN over the wrench history: (B, H_w, 6) -> tokens (B, H_w, d_token), pooled (B, d_pooled)."""
 
     def __init__(self, d_token=1536, d_pooled=256, hidden=128, kernel=3, dilations=(1, 2, 4, 8), wrench_dim=6):
@@ -57,19 +57,10 @@ class ForceEncoder(nn.Module):
         self.to_pooled = nn.Linear(2 * hidden, d_pooled)  # f_t^emb in R^{d_f}
         self.receptive_field = 1 + 2 * (kernel - 1) * sum(dilations)
         self.d_token, self.d_pooled = d_token, d_pooled
-        self.traced = False
-        self._frozen = FrozenCopy()
-
-    def optimize_for_inference(self, enabled=True):
-        """Eval-mode, no-grad calls run a frozen trace of this encoder (phaforce_bench.nn.tracing)."""
-        self.traced = enabled
-        self._params = [*self.parameters(), *self.buffers()]  # what the frozen copy bakes in
-        self._frozen.clear()
-        return self
 
     def forward(self, wrench_hist):
-        if self.traced and not self.training and not torch.is_grad_enabled():
-            return self._frozen.get(lambda inputs: trace(_Eager(self), inputs), self._params, wrench_hist)(wrench_hist)
+        if self.use_frozen():  # after optimize_for_inference(): a frozen trace of encode()
+            return self.frozen(lambda inputs: trace(_Eager(self), inputs), wrench_hist)(wrench_hist)
         return self.encode(wrench_hist)
 
     def encode(self, wrench_hist):

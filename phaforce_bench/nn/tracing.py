@@ -38,9 +38,6 @@ class FrozenCopy:
                 self._cache = (full_key, torch.jit.freeze(build(inputs)))
         return self._cache[1]
 
-    def clear(self):
-        self._cache = None
-
     def __getstate__(self):
         return {"_cache": None}
 
@@ -52,3 +49,23 @@ def _describe(inputs):
     if torch.is_tensor(inputs):
         return (tuple(inputs.shape), inputs.dtype, inputs.device)
     return tuple(_describe(x) for x in inputs)
+
+
+class FrozenInference:
+    """Mixin of an nn.Module with an inference fast path. After optimize_for_inference(), calls in
+    eval mode without gradients may run `self.frozen(build, *inputs)`: a FrozenCopy of build(inputs)
+    kept up to date with all of the module's parameters and buffers."""
+
+    traced = False
+
+    def optimize_for_inference(self, enabled=True):
+        self.traced = enabled
+        self._weights = [*self.parameters(), *self.buffers()]  # what a frozen copy bakes in
+        self._frozen = FrozenCopy()
+        return self
+
+    def use_frozen(self):
+        return self.traced and not self.training and not torch.is_grad_enabled()
+
+    def frozen(self, build, *inputs, key=()):
+        return self._frozen.get(build, self._weights, *inputs, key=key)

@@ -121,8 +121,10 @@ class Policy(nn.Module):
         """Let every submodule that offers one switch to its inference-time fast path (e.g. the
         diffusion head's frozen denoiser). Outputs stay those of the eager network; load_policy
         turns this on, training never uses it."""
+        from phaforce_bench.nn.tracing import FrozenInference
+
         for module in self.modules():
-            if module is not self and hasattr(module, "optimize_for_inference"):
+            if isinstance(module, FrozenInference):
                 module.optimize_for_inference(enabled)
         return self
 
