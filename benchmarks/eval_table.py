@@ -4,7 +4,7 @@ import json
 import sys
 from pathlib import Path
 
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from phaforce_bench.stats import format_rate
 
 TASKS = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")

@@ -64,7 +64,7 @@ def _record(args, results):
 
 def _cmd_validity(args):
     from phaforce_bench.io import atomic_write_json
-    from phaforce_bench.spec import task_names
+    from phaforce_bench.registry import task_names
     from phaforce_bench.validity import format_validity, run_validity
 
     tasks = args.tasks or [t for t in ("charger", "usb", "drawer", "wipe-id", "wipe-ood") if t in task_names()]
@@ -91,7 +91,7 @@ def _cmd_eval(args):
     from phaforce_bench.executor import ExecutorConfig
     from phaforce_bench.io import atomic_write_json
     from phaforce_bench.policy import load_policy
-    from phaforce_bench.spec import get_task
+    from phaforce_bench.registry import get_task
 
     policy, _ = load_policy(args.checkpoint)
     spec = get_task(args.task)
@@ -117,7 +117,7 @@ def _cmd_collect(args):
         importlib.import_module(module)
     overrides = {"camera_size": args.camera_size} if args.obs == "image" else {}
     collect(args.task, args.episodes, args.out, obs_mode=args.obs, seed=args.seed, workers=args.workers,
-            keep_failures=args.keep_failures, env_overrides=overrides)
+            keep_failures=args.keep_failures, env_overrides=overrides, imports=args.imports)
 
 
 def _cmd_snapshot(args):

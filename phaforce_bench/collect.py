@@ -25,7 +25,7 @@ import numpy as np
 from phaforce_bench import __version__
 from phaforce_bench.dataset import DatasetError, demo_keys, read_metadata, write_episode
 from phaforce_bench.rollout import rollout_expert
-from phaforce_bench.spec import get_task, task_module
+from phaforce_bench.registry import TASKS, get_task
 
 MAX_ATTEMPTS_FACTOR = 3
 CONSOLIDATE_EVERY = 10
@@ -47,10 +47,10 @@ def code_version():
 _WORKER = {}
 
 
-def _worker_init(task_name, module, obs_mode, env_overrides):
-    if module:
+def _worker_init(task_name, imports, obs_mode, env_overrides):
+    for module in imports:  # modules that register tasks at run time (unpackaged code)
         importlib.import_module(module)
-    spec = get_task(task_name)
+    spec = get_task(task_name)  # entry-point tasks are found by name
     _WORKER.update(spec=spec, obs_mode=obs_mode, env=spec.make_env(obs_mode, **env_overrides))
 
 
@@ -145,8 +145,12 @@ def _check_compatible(out, spec, obs_mode, seed):
 
 # ---------------------------------------------------------------- collect
 def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failures=False,
-            env_overrides=None, progress=True, log=print):
-    """Collect `episodes` demonstrations of `task` into `out`; returns a summary dict."""
+            env_overrides=None, progress=True, log=print, imports=()):
+    """Collect `episodes` demonstrations of `task` into `out`; returns a summary dict.
+
+    Workers look the task up by name. A task registered at run time (register_task, not an entry
+    point) is found by spawned workers only through `imports`: modules they import first.
+    """
     from tqdm import tqdm
 
     spec = get_task(task)
@@ -174,7 +178,12 @@ def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failu
 
     bar = tqdm(total=episodes, initial=min(n_kept(), episodes), desc=f"collect {task}", unit="demo",
                disable=not progress)
-    init_args = (spec.name, task_module(spec.name), obs_mode, env_overrides)
+    imports = tuple(imports)
+    if workers > 1 and TASKS.reference(spec.name) is None and not imports:
+        raise ValueError(f"task {spec.name!r} was registered at run time, so spawned workers cannot find it: "
+                         f"declare it as an entry point (group phaforce_bench.tasks), pass imports=[module] "
+                         f"(--import MODULE), or collect with workers=1")
+    init_args = (spec.name, imports, obs_mode, env_overrides)
     pool = None
     if workers > 1:
         pool = mp.get_context("spawn").Pool(workers, initializer=_worker_init, initargs=init_args)

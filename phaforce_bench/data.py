@@ -153,7 +153,7 @@ class SequenceDataset(torch.utils.data.Dataset):
 
     # ------------------------------------------------------------------ loading
     def _resolve_task(self, task):
-        from phaforce_bench.spec import get_task
+        from phaforce_bench.registry import get_task
 
         file_task = self.metadata.get("task")
         if task is not None:

@@ -78,11 +78,11 @@ def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=No
     import torch
 
     from phaforce_bench.policy import apply_profile
-    from phaforce_bench.policy.checkpoint import policy_class
+    from phaforce_bench.registry import method_class
 
     if threads:
         torch.set_num_threads(threads)
-    cls = policy_class(method)
+    cls = method_class(method)
     config = apply_profile(cls.config_class(), profile)
     if obs_mode:
         config = type(config).from_dict({**config.to_dict(), "obs_mode": obs_mode})

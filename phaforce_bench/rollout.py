@@ -83,7 +83,7 @@ def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
 def rollout_expert(env, spec, seed, expert_seed=None, record_images=True, max_steps=None):
     """Run `spec.expert` for one episode (its noise seeded from `seed` unless `expert_seed` is given)."""
     rng = np.random.default_rng(seed + 1_000_003 if expert_seed is None else expert_seed)
-    return rollout(env, spec, lambda: spec.expert(env, rng), seed, record_images, max_steps)
+    return rollout(env, spec, lambda: spec.make_expert(env, rng), seed, record_images, max_steps)
 
 
 def label_agreement(spec, episode):

@@ -16,7 +16,6 @@ force: delta_xi*_i = alpha_i w_i on comply channels, and alpha_z (F_z - F_z*) wh
 target force. Tests check that the teacher relieves over-pressure and lateral load.
 """
 
-import sys
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -81,37 +80,87 @@ class Phase:
 
 
 @dataclass(frozen=True)
+class ValidityCheck:
+    """One benchmark-validity check a task declares (`phaforce-bench validity` runs them after the expert).
+
+    run: (spec, seeds) -> {figure label: figure dict}, or its "module:attr" reference (imported when run).
+    A figure dict holds at least success_rate; validity.py adds the Wilson interval.
+    """
+
+    label: str
+    run: object
+
+
+@dataclass(frozen=True)
 class TaskSpec:
     """Everything the benchmark knows about one task, in one place.
 
     Args:
-        name: CLI name (e.g. "usb").
-        env_name: robosuite environment class name (e.g. "USBPlugIn").
+        name: CLI name (e.g. "usb"); the registry's key (entry-point group `phaforce_bench.tasks`).
+        env: the robosuite environment class as a "module:Class" reference (imported when an env is
+            made), or the name of a class already registered with robosuite.
         phases: ordered phases; the phase label is an index into this tuple.
         labeller: (signals, geometry) -> (contact (T,) int, phase (T,) int), from recorded signals only
             (`signals`: dict of per-step arrays wrench (T,6), tcp_pose (T,7), gripper_width (T,1);
             `geometry`: the episode's task geometry dict, as stored in the dataset).
         expert: (env, rng) -> scripted expert with reset(obs), act(obs) -> action (8,), `phase` (name)
-            and `done` (bool).
+            and `done` (bool); a callable or its "module:attr" reference.
         horizon: episode length in control steps.
         env_kwargs: keyword arguments of the environment that define this task variant.
         metrics: names of the per-episode metrics `episode_metrics` returns.
         episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
-        gym_id: Gymnasium id under the phaforce_bench/ namespace (registered by register_task).
+        gym_id: Gymnasium id under the phaforce_bench/ namespace (registered when robosuite_tasks is imported).
         description: one line for tables and docs.
+        validity_checks: ValidityChecks beyond the expert's success (force being necessary, ...).
+        train_task: the task whose demonstrations a policy for this one trains on ("" = itself; Wipe-OOD
+            trains on Wipe-ID's, the paper's protocol).
+        version: bump when a change makes old datasets, checkpoints or results incomparable.
     """
 
     name: str
-    env_name: str
+    env: str
     phases: tuple
     labeller: Callable
-    expert: Callable
+    expert: object
     horizon: int
     env_kwargs: dict = field(default_factory=dict)
     metrics: tuple = ()
     episode_metrics: Optional[Callable] = None
     gym_id: str = ""
     description: str = ""
+    validity_checks: tuple = ()
+    train_task: str = ""
+    version: str = "1"
+
+    @property
+    def env_name(self):
+        """The robosuite environment name (the class name)."""
+        return self.env.rpartition(":")[2]
+
+    @property
+    def demo_task(self):
+        """The task whose demonstrations train a policy for this one."""
+        return self.train_task or self.name
+
+    def make_expert(self, env, rng):
+        """The task's scripted expert for `env`, drawing its noise from `rng`."""
+        from phaforce_bench.registry import resolve
+
+        return resolve(self.expert)(env, rng)
+
+    def signature(self) -> dict:
+        """What a trained policy depends on: name, version, phase names and corrective subspaces."""
+        return {"name": self.name, "version": self.version, "phases": list(self.phase_names),
+                "subspaces": [list(p.subspace) for p in self.phases]}
+
+    def check_policy_task(self, trained):
+        """Refuse to run a policy trained for task signature `trained` (a dict) on this task unless the
+        phases and subspaces agree (a phase-routed policy would route by another task's phases)."""
+        mine = self.signature()
+        if trained["phases"] != mine["phases"] or trained["subspaces"] != mine["subspaces"]:
+            raise ValueError(
+                f"the policy was trained for task {trained['name']!r} (phases {trained['phases']}), which does not "
+                f"match task {self.name!r} (phases {mine['phases']}): evaluate it on a task with the same phases")
 
     @property
     def phase_names(self):
@@ -149,8 +198,10 @@ class TaskSpec:
         """The task's robosuite environment (Rizon 4s, its env_kwargs, its horizon) in `obs_mode`."""
         import robosuite
 
-        import robosuite_tasks  # noqa: F401
+        if ":" in self.env:
+            from phaforce_bench.registry import resolve
 
+            resolve(self.env)  # importing the class registers it with robosuite
         kwargs = {"robots": "Rizon4s", "obs_mode": obs_mode, "horizon": self.horizon, **self.env_kwargs}
         kwargs.update(overrides)
         return robosuite.make(self.env_name, **kwargs)
@@ -163,51 +214,12 @@ class TaskSpec:
         return out
 
 
-_TASKS = {}
-_TASK_MODULES = {}  # task name -> module that registered it (imported again in spawned workers)
-
-
-def register_task(spec: TaskSpec) -> TaskSpec:
-    """Add a declaration to the registry (the CLI's task names) and register its Gymnasium id.
-
-    Re-registering the same name replaces it.
-    """
-    if not isinstance(spec, TaskSpec):
-        raise TypeError(f"register_task expects a TaskSpec, got {type(spec).__name__}")
-    _TASKS[spec.name] = spec
-    _TASK_MODULES[spec.name] = sys._getframe(1).f_globals.get("__name__", "")
-    if spec.gym_id:
-        from robosuite_tasks.gym_env import register_gym_env
-
-        register_gym_env(spec.gym_id, spec.env_name, **spec.env_kwargs)
-    return spec
-
-
-def task_module(name) -> str:
-    """The module whose import registers task `name` (workers import it before get_task)."""
-    get_task(name)
-    return _TASK_MODULES[name]
-
-
-def get_task(name) -> TaskSpec:
-    """The declaration of a task by CLI name; a clear error listing the known names otherwise."""
-    import robosuite_tasks  # noqa: F401  (the task modules register their declarations on import)
-
-    if name not in _TASKS:
-        raise ValueError(f"unknown task {name!r}: expected one of {sorted(_TASKS)}")
-    return _TASKS[name]
-
-
-def task_names():
-    import robosuite_tasks  # noqa: F401
-
-    return sorted(_TASKS)
-
-
 def format_task_table(names=None) -> str:
     """Markdown table of the declared tasks: phases and the corrective subspace of each phase (the docs read this)."""
     lines = ["| task (CLI) | environment | phases (in order) | force-critical phases: corrective subspace (teacher) |",
              "|---|---|---|---|"]
+    from phaforce_bench.registry import get_task, task_names
+
     for name in names or task_names():
         spec = get_task(name)
         critical = "; ".join(

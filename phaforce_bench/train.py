@@ -489,10 +489,11 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     from phaforce_bench.data import SequenceDataset, split_demos
     from phaforce_bench.dataset import read_metadata
     from phaforce_bench.policy import apply_profile
-    from phaforce_bench.policy.checkpoint import policy_class
-    from phaforce_bench.spec import TaskSpec, get_task
+    from phaforce_bench.registry import method_class
+    from phaforce_bench.registry import get_task
+    from phaforce_bench.spec import TaskSpec
 
-    cls = policy_class(method)
+    cls = method_class(method)
     config = apply_profile(cls.config_class(), profile)
     if overrides:
         config = type(config).from_dict({**config.to_dict(), **overrides})

@@ -12,7 +12,7 @@ Figures go to BENCHMARKS.md with the command, date and machine.
 import numpy as np
 
 from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from phaforce_bench.stats import format_rate, wilson_interval
 
 

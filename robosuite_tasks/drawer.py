@@ -27,7 +27,8 @@ import numpy as np
 from robosuite.models.objects import MujocoGeneratedObject
 
 from phaforce_bench.geometry import mat_to_quat
-from phaforce_bench.spec import Phase, TaskSpec, comply_teacher, register_task
+from phaforce_bench.registry import register_task
+from phaforce_bench.spec import Phase, TaskSpec, comply_teacher
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
 
 # ---------------------------------------------------------------- geometry
@@ -497,7 +498,7 @@ def make_drawer_expert(env, rng):
 # x, y, roll, pitch are orthogonal to the pull, where yielding relieves binding.
 DRAWER_SPEC = register_task(TaskSpec(
     name="drawer",
-    env_name="DrawerOpening",
+    env="DrawerOpening",
     phases=(
         Phase("pick"),
         Phase("unlock", ("x", "y"), comply_teacher(("x", "y"))),

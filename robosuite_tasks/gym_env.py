@@ -8,8 +8,6 @@ from gymnasium import spaces
 from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE
 
 GYM_NAMESPACE = "phaforce_bench"
-# Gymnasium id -> robosuite env name. Tasks add their entries here.
-GYM_ENVS = {"ContactRich-v0": "ContactRichEnv"}
 
 
 class ContactRichGymEnv(gym.Env):
@@ -23,6 +21,11 @@ class ContactRichGymEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 24}
 
     def __init__(self, env_name="ContactRichEnv", render_mode=None, **env_kwargs):
+        if ":" in env_name:  # a "module:Class" reference (TaskSpec.env): importing it registers the class
+            from phaforce_bench.registry import resolve
+
+            env_name = resolve(env_name).__name__
+        env_kwargs.setdefault("robots", "Rizon4s")
         self.env = robosuite.make(env_name, **env_kwargs)
         self.render_mode = render_mode
         obs = self.env.reset()
@@ -67,16 +70,29 @@ class ContactRichGymEnv(gym.Env):
         self.env.close()
 
 
-def register_gym_env(gym_id, env_name, **env_kwargs):
-    """Register `phaforce_bench/<gym_id>` for the robosuite env `env_name` (idempotent)."""
-    GYM_ENVS[gym_id] = env_name
-    full_id = f"{GYM_NAMESPACE}/{gym_id}"
+def register_gym_env(spec):
+    """Register `phaforce_bench/<spec.gym_id>` for a TaskSpec (idempotent; a spec without gym_id is skipped)."""
+    if not spec.gym_id:
+        return
+    full_id = f"{GYM_NAMESPACE}/{spec.gym_id}"
     if full_id not in gym.registry:
         gym.register(id=full_id, entry_point="robosuite_tasks.gym_env:ContactRichGymEnv",
-                     kwargs={"env_name": env_name, **env_kwargs})
+                     kwargs={"env_name": spec.env, "horizon": spec.horizon, **spec.env_kwargs})
 
 
 def register_gym_envs():
-    """Register every entry of GYM_ENVS under the `phaforce_bench/` namespace (idempotent)."""
-    for gym_id, env_name in list(GYM_ENVS.items()):
-        register_gym_env(gym_id, env_name)
+    """Register the base scene and every registered task's Gymnasium id; later registrations follow."""
+    import warnings
+
+    from phaforce_bench.registry import TASKS
+
+    if f"{GYM_NAMESPACE}/ContactRich-v0" not in gym.registry:
+        gym.register(id=f"{GYM_NAMESPACE}/ContactRich-v0", entry_point="robosuite_tasks.gym_env:ContactRichGymEnv",
+                     kwargs={"env_name": "ContactRichEnv"})
+    if register_gym_env not in TASKS.listeners:
+        TASKS.listeners.append(register_gym_env)
+    for name in TASKS.names():
+        try:
+            register_gym_env(TASKS.get(name))
+        except (ValueError, TypeError) as e:  # one broken outside task must not break `import robosuite_tasks`
+            warnings.warn(f"task {name!r} not registered with Gymnasium: {e}", stacklevel=2)

@@ -17,7 +17,8 @@ import numpy as np
 from robosuite.models.objects import CompositeObject
 
 from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat
-from phaforce_bench.spec import Phase, TaskSpec, comply_teacher, force_tracking_teacher, register_task
+from phaforce_bench.registry import register_task
+from phaforce_bench.spec import Phase, TaskSpec, comply_teacher, force_tracking_teacher
 from robosuite_tasks.contact_env import ContactRichEnv
 
 # ---------------------------------------------------------------- geometry (metres, radians)
@@ -495,7 +496,7 @@ PLUG_IN_PHASES = (
 
 CHARGER_SPEC = register_task(TaskSpec(
     name="charger",
-    env_name="ChargerPlugIn",
+    env="ChargerPlugIn",
     phases=PLUG_IN_PHASES,
     labeller=label_plug_in,
     expert=_plug_in_expert,
@@ -508,7 +509,7 @@ CHARGER_SPEC = register_task(TaskSpec(
 USB_SPEC = register_task(replace(
     CHARGER_SPEC,
     name="usb",
-    env_name="USBPlugIn",
+    env="USBPlugIn",
     gym_id="USBPlugIn-v0",
     description="USB plug-in: 12 x 4.5 mm pin, 0.25 mm clearance, socket pose randomised; seated and within 3 deg",
 ))

@@ -13,7 +13,8 @@ import numpy as np
 from robosuite.models.objects import BoxObject
 from robosuite.utils.mjcf_utils import new_body, new_geom
 
-from phaforce_bench.spec import Phase, TaskSpec, WIPING_FZ_TARGET, force_tracking_teacher, register_task
+from phaforce_bench.registry import register_task
+from phaforce_bench.spec import Phase, TaskSpec, WIPING_FZ_TARGET, force_tracking_teacher
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
 
 # ---------------------------------------------------------------- geometry (m, rad)
@@ -471,7 +472,7 @@ def make_wiping_expert(env, rng):
 
 WIPE_ID = register_task(TaskSpec(
     name="wipe-id",
-    env_name="Wiping",
+    env="Wiping",
     phases=WIPING_PHASES,
     labeller=label_wiping,
     expert=make_wiping_expert,
@@ -485,7 +486,7 @@ WIPE_ID = register_task(TaskSpec(
 WIPE_OOD = register_task(replace(
     WIPE_ID,
     name="wipe-ood",
-    env_name="WipingOOD",
+    env="WipingOOD",
     env_kwargs={"board_raise": OOD_BOARD_RAISE},
     gym_id="WipingOOD-v0",
     description="wiping with the board raised 3 cm above the demonstration height",

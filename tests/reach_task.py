@@ -12,7 +12,8 @@ from collections import OrderedDict
 import numpy as np
 
 from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.spec import Phase, TaskSpec, register_task
+from phaforce_bench.registry import register_task
+from phaforce_bench.spec import Phase, TaskSpec
 from robosuite_tasks.contact_env import ContactRichEnv
 
 REACH_TOLERANCE = 0.015  # m, success radius around the goal
@@ -64,7 +65,7 @@ class TableReachExpert(ScriptedExpert):
 
 SPEC = register_task(TaskSpec(
     name="table-reach",
-    env_name="TableReach",
+    env="TableReach",
     phases=(Phase("reach"),),
     labeller=lambda signals, geometry: (np.zeros(len(signals["wrench"]), np.int64),) * 2,
     expert=lambda env, rng: TableReachExpert(env, rng, teleop_noise=False),

@@ -11,7 +11,7 @@ from phaforce_bench.data import SequenceDataset, obs_from_history, proprio_from_
 from phaforce_bench.dataset import DatasetError, write_episode
 from phaforce_bench.geometry import action10_to_action8, quat_normalize, quat_to_mat, quat_to_rot6d
 from phaforce_bench.rollout import rollout
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 TASK = "table-press"

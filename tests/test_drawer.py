@@ -8,7 +8,7 @@ import pytest
 
 import robosuite_tasks.drawer as drawer
 from phaforce_bench.rollout import SIGNAL_KEYS, label_agreement, rollout_expert
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from robosuite_tasks.drawer import DRAWER_SPEC, DETENT_TRAVEL, JAM_FRICTION, DrawerOpening, label_drawer
 from robosuite_tasks.experts.drawer_expert import DrawerExpert
 from tests.conftest import hold_action, make_env, run

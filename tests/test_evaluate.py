@@ -6,7 +6,7 @@ import numpy as np
 
 from phaforce_bench.evaluate import evaluate
 from phaforce_bench.policy import Policy, PolicyConfig
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 SPEC = get_task("table-press")

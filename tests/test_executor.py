@@ -6,7 +6,7 @@ import pytest
 from phaforce_bench.executor import ExecutorConfig, SlowFastActor, run_episode
 from phaforce_bench.fast import compose_residual
 from phaforce_bench.policy import FastOutput, Policy, PolicyConfig
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from tests import tiny_task  # noqa: F401
 
 SPEC = get_task("table-press")

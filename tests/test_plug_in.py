@@ -10,7 +10,8 @@ import robosuite_tasks.plug_in as plug_in
 from phaforce_bench.fast import ResidualIntegrator
 from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat
 from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.spec import ALPHA, get_task
+from phaforce_bench.registry import get_task
+from phaforce_bench.spec import ALPHA
 from robosuite_tasks.experts.plug_in_expert import BlindInsertionExpert, PlugInExpert
 from robosuite_tasks.plug_in import CHARGER_SPEC, USB_SPEC, ChargerPlugIn, USBPlugIn, tcp_quat_for_yaw, yaw_quat
 from tests.conftest import hold_action, make_env, run

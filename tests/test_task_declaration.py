@@ -9,8 +9,9 @@ from phaforce_bench.fast import ResidualIntegrator, compose_residual
 from phaforce_bench.geometry import pose_to_mat, quat_to_mat, twist_to_pose_increment
 from phaforce_bench.rollout import rollout_expert
 from phaforce_bench.spec import (
-    ALPHA_RPY, ALPHA_XYZ, CHANNELS, Phase, comply_teacher, force_tracking_teacher, get_task, task_names,
+    ALPHA_RPY, ALPHA_XYZ, CHANNELS, Phase, comply_teacher, force_tracking_teacher,
 )
+from phaforce_bench.registry import get_task, task_names
 from tests import tiny_task
 
 

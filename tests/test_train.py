@@ -10,7 +10,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from phaforce_bench.policy import Policy, PolicyConfig, load_policy, register_policy
+from phaforce_bench.policy import Policy, PolicyConfig, load_policy
+from phaforce_bench.registry import register_method
 from phaforce_bench.train import EMA, LOG_COLUMNS, train
 
 torch.set_num_threads(1)
@@ -22,7 +23,7 @@ class Killed(Exception):
     """Stands in for the run being killed mid-training."""
 
 
-@register_policy
+@register_method
 class LinearPolicy(Policy):
     """y = W x + b with an MSE loss; a little input noise from the global torch RNG (as diffusion draws it)."""
 

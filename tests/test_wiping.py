@@ -7,7 +7,7 @@ import robosuite
 
 import robosuite_tasks.wiping as wiping
 from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.spec import get_task
+from phaforce_bench.registry import get_task
 from phaforce_bench.teacher_replay import contact_prob_from_wrench, replay_open_loop, replay_with_teacher
 from robosuite_tasks.wiping import (
     MARKER_RGBA,

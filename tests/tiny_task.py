@@ -8,7 +8,8 @@ from collections import OrderedDict
 import numpy as np
 
 from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.spec import Phase, TaskSpec, force_tracking_teacher, register_task
+from phaforce_bench.registry import register_task
+from phaforce_bench.spec import Phase, TaskSpec, force_tracking_teacher
 from robosuite_tasks.contact_env import ContactRichEnv
 
 PRESS_FORCE = 10.0  # N, the target normal force
@@ -97,7 +98,7 @@ def label_table_press(signals, geometry):
 
 SPEC = register_task(TaskSpec(
     name="table-press",
-    env_name="TablePress",
+    env="TablePress",
     phases=(Phase("approach"), Phase("press", ("z",), force_tracking_teacher(-PRESS_FORCE)), Phase("done")),
     labeller=label_table_press,
     expert=lambda env, rng: TablePressExpert(env, rng),

@@ -11,20 +11,16 @@ import numpy as np
 import torch
 from torch import nn
 
+from phaforce_bench.constants import GRIPPER_WIDTH_RANGE, PROPRIO_DIM
 from phaforce_bench.geometry import action10_to_action8
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
 from phaforce_bench.nn.normalizer import Normalizer
 from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder
 from phaforce_bench.policy.base import Policy
-from phaforce_bench.policy.checkpoint import register_policy
-from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE
 from baselines.dp.configuration_dp import DPConfig
 
-PROPRIO_DIM = 10
 
-
-@register_policy
 class DiffusionPolicy(Policy):
     name = "dp"
     config_class = DPConfig

@@ -2,10 +2,8 @@
 
 from baselines.dp.modeling_dp import DiffusionPolicy
 from baselines.dp_force.configuration_dp_force import DPForceConfig
-from phaforce_bench.policy.checkpoint import register_policy
 
 
-@register_policy
 class DiffusionPolicyForceConcat(DiffusionPolicy):
     name = "dp_force"
     config_class = DPForceConfig

@@ -10,25 +10,9 @@ import io
 import torch
 
 from phaforce_bench.io import atomic_write_bytes
+from phaforce_bench.registry import method_class
 
 FORMAT = "phaforce-bench/policy-v1"
-_POLICIES = {}  # method name -> Policy subclass
-
-
-def register_policy(cls):
-    """Class decorator: make a Policy subclass loadable by its `name`."""
-    if not cls.name:
-        raise ValueError(f"{cls.__name__} has no method name")
-    _POLICIES[cls.name] = cls
-    return cls
-
-
-def policy_class(method):
-    import baselines  # noqa: F401  (the baseline modules register themselves on import)
-
-    if method not in _POLICIES:
-        raise ValueError(f"unknown method {method!r}: expected one of {sorted(_POLICIES)}")
-    return _POLICIES[method]
 
 
 def save_policy(policy, path, meta=None):
@@ -64,7 +48,7 @@ def load_policy(path, method=None):
     payload = read_checkpoint(path)
     if method is not None and payload["method"] != method:
         raise ValueError(f"{path}: a {payload['method']!r} checkpoint, expected {method!r}")
-    cls = policy_class(payload["method"])
+    cls = method_class(payload["method"])
     config = cls.config_class.from_dict(payload["config"])
     policy = cls(config, {k: tuple(v) for k, v in payload["shapes"].items()})
     try:
