@@ -1,6 +1,7 @@
 """The `phaforce-bench` command line.
 
     phaforce-bench tasks     [NAME ...]
+    phaforce-bench methods
     phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5 [--obs state|image] [--seed S] [--workers N]
     phaforce-bench train     --method dp|dp_force --task usb --data data/usb.hdf5 --profile cpu --out runs/dp_usb [--resume]
     phaforce-bench eval      --checkpoint runs/dp_usb/policy.pt --task usb --trials 20 --seed 0 [--video out.gif]
@@ -8,7 +9,8 @@
     phaforce-bench perf      [--out results/perf.json]
     phaforce-bench snapshot  [--out docs/images] [--size 256] [--env ContactRichEnv]
 
-Later issues add run.
+Tasks and methods are found by name through the registry (entry points, phaforce_bench/registry.py).
+Bad values exit with status 2 and a message naming the option. Later issues add run.
 """
 
 import argparse
@@ -22,8 +24,11 @@ from pathlib import Path
 
 
 def _cmd_perf(args):
-    from phaforce_bench.io import atomic_write_json
+    from phaforce_bench.io import atomic_write_json, check_writable
     from phaforce_bench.perf import format_perf, run_perf
+
+    if args.out:
+        check_writable(args.out, "--out")
 
     if args.threads:
         import torch
@@ -63,11 +68,15 @@ def _record(args, results):
 
 
 def _cmd_validity(args):
-    from phaforce_bench.io import atomic_write_json
-    from phaforce_bench.registry import task_names
+    from phaforce_bench.io import atomic_write_json, check_writable
+    from phaforce_bench.registry import get_task, task_names
     from phaforce_bench.validity import format_validity, run_validity
 
-    tasks = args.tasks or [t for t in ("charger", "usb", "drawer", "wipe-id", "wipe-ood") if t in task_names()]
+    if args.out:
+        check_writable(args.out, "--out")
+    tasks = args.tasks or task_names()
+    for name in tasks:
+        get_task(name)  # an unknown name fails here, listing the known ones, before any episode runs
     seeds = list(range(args.seed, args.seed + args.episodes))
     record = _record(args, run_validity(tasks, seeds, log=lambda m: print(m, file=sys.stderr)))
     print(f"{record['date']} | {record['machine']}\n`{record['command']}`\n")
@@ -78,34 +87,47 @@ def _cmd_validity(args):
 
 
 def _cmd_train(args):
+    from phaforce_bench.io import check_writable
     from phaforce_bench.train import train_method
 
-    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v}
+    check_writable(Path(args.out) / "policy.pt", "--out")
+    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
                               overrides=overrides, resume=args.resume)
     print(json.dumps(summary))
 
 
 def _cmd_eval(args):
-    from phaforce_bench.evaluate import evaluate
+    from phaforce_bench.evaluate import evaluate, summary_path
     from phaforce_bench.executor import ExecutorConfig
-    from phaforce_bench.io import atomic_write_json
+    from phaforce_bench.io import check_writable
     from phaforce_bench.policy import load_policy
     from phaforce_bench.registry import get_task
 
-    policy, _ = load_policy(args.checkpoint)
     spec = get_task(args.task)
     jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
-    summary = evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
-                       executor_config=ExecutorConfig(latency_steps=args.latency))
-    atomic_write_json(Path(jsonl).with_suffix(".summary.json"), _record(args, summary))
-    print(f"wrote {jsonl}")
+    check_writable(jsonl, "--out")
+    policy, meta = load_policy(args.checkpoint, task=spec)  # refuses a task with other phases
+    header = {k: v for k, v in _record(args, None).items() if k != "results"}
+    evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
+             executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
+             header=header)
+    print(f"wrote {jsonl} and {summary_path(jsonl)}")
 
 
 def _cmd_tasks(args):
     from phaforce_bench.spec import format_task_table
 
     print(format_task_table(args.names or None))
+
+
+def _cmd_methods(args):
+    from phaforce_bench.registry import METHODS
+
+    print("| method | class | declared by |\n|---|---|---|")
+    for name in METHODS.names():
+        cls = METHODS.get(name)
+        print(f"| {name} | `{cls.__module__}.{cls.__qualname__}` | {METHODS.reference(name) or 'register_method (this process)'} |")
 
 
 def _cmd_collect(args):
@@ -125,8 +147,8 @@ def _cmd_snapshot(args):
     import numpy as np
     import robosuite
 
-    import robosuite_tasks  # noqa: F401
-    from robosuite_tasks.cameras import DEFAULT_CAMERAS
+    import robosuite_tasks  # noqa: F401  (registers the environments with robosuite)
+    from phaforce_bench.constants import DEFAULT_CAMERAS
 
     env = robosuite.make(args.env, robots="Rizon4s", camera_size=args.size, camera_names=DEFAULT_CAMERAS)
     obs = env.reset(seed=args.seed)
@@ -140,34 +162,55 @@ def _cmd_snapshot(args):
     env.close()
 
 
+def _int_at_least(lo):
+    """argparse type: an integer >= lo (argparse then exits 2 naming the option)."""
+
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"{value} is below the minimum {lo}")
+        return value
+
+    parse.__name__ = f"integer >= {lo}"
+    return parse
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
+    count, seed = _int_at_least(1), _int_at_least(0)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("tasks", help="print the task declarations: phases and corrective subspaces")
     p.add_argument("names", nargs="*")
     p.set_defaults(func=_cmd_tasks)
 
+    p = sub.add_parser("methods", help="list the registered methods")
+    p.set_defaults(func=_cmd_methods)
+
     p = sub.add_parser("collect", help="scripted-expert demonstrations of a task, labelled, into one HDF5 file")
-    p.add_argument("--task", required=True, help="charger, usb, drawer, wipe-id, wipe-ood (or a registered task)")
-    p.add_argument("--episodes", type=int, default=80, help="demonstrations to keep (default 80, as in the paper)")
+    p.add_argument("--task", required=True, help="a registered task (phaforce-bench tasks lists them)")
+    p.add_argument("--episodes", type=count, default=80, help="demonstrations to keep (default 80, as in the paper)")
     p.add_argument("--out", required=True, help="dataset file, e.g. data/usb.hdf5 (rerun to resume)")
     p.add_argument("--obs", choices=("state", "image"), default="state")
-    p.add_argument("--seed", type=int, default=0, help="episode i uses seed S + i")
-    p.add_argument("--workers", type=int, default=1, help="spawned worker processes")
+    p.add_argument("--seed", type=seed, default=0, help="episode i uses seed S + i")
+    p.add_argument("--workers", type=count, default=1, help="spawned worker processes")
     p.add_argument("--keep-failures", action="store_true", help="keep episodes 0..N-1 whatever their outcome")
-    p.add_argument("--camera-size", type=int, default=84, help="image size in image mode")
+    p.add_argument("--camera-size", type=_int_at_least(8), default=84, help="image size in image mode")
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
-                   help="import MODULE first (registers tasks defined outside this package)")
+                   help="import MODULE first: a convenience for tasks registered by unpackaged code "
+                        "(packaged tasks are found by their entry points)")
     p.set_defaults(func=_cmd_collect)
 
     p = sub.add_parser("train", help="train a method on a collected dataset")
-    p.add_argument("--method", required=True, help="dp or dp_force")
+    p.add_argument("--method", required=True, help="a registered method (phaforce-bench methods lists them)")
     p.add_argument("--task", required=True)
     p.add_argument("--data", required=True, help="dataset from phaforce-bench collect")
     p.add_argument("--profile", default="cpu", help="smoke, quick, cpu or paper")
     p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
-    p.add_argument("--steps", type=int, help="override the profile's training steps")
+    p.add_argument("--steps", type=count, help="override the profile's training steps")
     p.add_argument("--obs", choices=("state", "image"), help="override the profile's observation mode")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
     p.set_defaults(func=_cmd_train)
@@ -175,37 +218,37 @@ def build_parser():
     p = sub.add_parser("eval", help="evaluate a checkpoint through the slow-fast executor")
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--task", required=True)
-    p.add_argument("--trials", type=int, default=20)
-    p.add_argument("--seed", type=int, default=0, help="trial i uses seed S + i")
-    p.add_argument("--latency", type=int, default=3, help="simulated planner latency L in control steps")
+    p.add_argument("--trials", type=count, default=20)
+    p.add_argument("--seed", type=seed, default=0, help="trial i uses seed S + i")
+    p.add_argument("--latency", type=seed, default=3, help="simulated planner latency L in control steps")
     p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("validity", help="benchmark validity: expert success, force being necessary (BENCHMARKS.md)")
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed", type=int, default=1000, help="first seed (tests use other seeds)")
-    p.add_argument("--tasks", nargs="*", help="default: all five tasks")
+    p.add_argument("--episodes", type=count, default=20)
+    p.add_argument("--seed", type=seed, default=1000, help="first seed (tests use other seeds)")
+    p.add_argument("--tasks", nargs="*", help="default: every registered task")
     p.add_argument("--out", help="also write the figures as JSON here")
     p.set_defaults(func=_cmd_validity)
 
     p = sub.add_parser("perf", help="measure simulation, rendering, planning (--plan) or training (--train) speed")
-    p.add_argument("--physics-steps", type=int, default=960)
-    p.add_argument("--camera-steps", type=int, default=240)
-    p.add_argument("--size", type=int, default=84, help="camera image size in pixels")
+    p.add_argument("--physics-steps", type=count, default=960)
+    p.add_argument("--camera-steps", type=count, default=240)
+    p.add_argument("--size", type=_int_at_least(8), default=84, help="camera image size in pixels")
     p.add_argument("--out", help="also write the figures as JSON here")
     p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
     p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
     p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")
-    p.add_argument("--threads", type=int, help="torch threads for --plan / --train")
+    p.add_argument("--threads", type=count, help="torch threads for --plan / --train")
     p.set_defaults(func=_cmd_perf)
 
     p = sub.add_parser("snapshot", help="save one image from each camera")
     p.add_argument("--env", default="ContactRichEnv", help="robosuite environment name")
     p.add_argument("--out", default="docs/images")
-    p.add_argument("--size", type=int, default=256)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=_int_at_least(8), default=256)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--prefix", help="file name prefix (default: the env name)")
     p.set_defaults(func=_cmd_snapshot)
     return parser
@@ -219,6 +262,9 @@ def main(argv=None):
         # Bad input: say what was wrong, without a traceback from deep inside a library.
         print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # the system refused (disk full, permissions): say which file and why
+        print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
+        return 1
     return 0
 
 

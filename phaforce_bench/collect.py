@@ -16,31 +16,20 @@ import importlib
 import json
 import multiprocessing as mp
 import os
-import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from phaforce_bench import __version__
+from phaforce_bench.checks import check_int
 from phaforce_bench.dataset import DatasetError, demo_keys, read_metadata, write_episode
 from phaforce_bench.rollout import rollout_expert
+from phaforce_bench.version import code_version
+from phaforce_bench.io import check_writable
 from phaforce_bench.registry import TASKS, get_task
 
 MAX_ATTEMPTS_FACTOR = 3
 CONSOLIDATE_EVERY = 10
-
-
-def code_version():
-    """Package version plus the git commit of the checkout (or 'unknown' outside one)."""
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).resolve().parent,
-            capture_output=True, text=True, timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = ""
-    return f"{__version__}+{commit or 'unknown'}"
 
 
 # ------------------------------------------------------------------ workers
@@ -154,10 +143,12 @@ def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failu
     from tqdm import tqdm
 
     spec = get_task(task)
-    if episodes < 1:
-        raise ValueError(f"--episodes {episodes}: expected at least 1")
+    episodes = check_int("episodes", episodes, lo=1)
+    seed = check_int("seed", seed, lo=0)
+    workers = check_int("workers", workers, lo=1)
     if obs_mode not in ("image", "state"):
         raise ValueError(f"--obs {obs_mode!r}: expected 'image' or 'state'")
+    check_writable(out, "--out")
     env_overrides = dict(env_overrides or {})
     env_kwargs = {**spec.env_kwargs, "obs_mode": obs_mode, **env_overrides}
     out = Path(out)

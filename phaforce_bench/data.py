@@ -8,10 +8,11 @@ A sample is one (demo, t) pair of a collected dataset (phaforce_bench.dataset's 
     obs/<cam>_image    (n_obs, H, W, 3) uint8   [obs_mode "image"]
     action             (H_a, 10) float32        a_t..a_{t+H_a-1} in the 10-D action space (pos, rot6d, width)
     action_is_pad      (H_a,) bool              steps past the episode end (the last action repeated)
-    wrench_future      (H_a, 6) float32         wrench at steps t..t+H_a-1, padded like the actions
-    contact, phase     () int64                 the labeller's labels at t
-    contact_target     () float32               y_t^c = OR_{i=1..K_f} contact_{t+i}
-    phase_target       () int64                 y_t^phase = phase_{t+delta}
+  optional fields, each present when a method asks for it (Policy.dataset_fields; default: all):
+    wrench_future      (H_a, 6) float32         ["wrench_future"]
+    contact, phase     () int64                 ["labels"] the labeller's labels at t
+    contact_target     () float32               ["label_targets"] y_t^c = OR_{i=1..K_f} contact_{t+i}
+    phase_target       () int64                 ["label_targets"] y_t^phase = phase_{t+delta}
 
 Observation frames are t-n_obs+1..t (frame 0 repeated before the episode start); future windows past
 the episode end take the last step. At deployment `obs_from_history` turns the env's last observation
@@ -33,11 +34,14 @@ from phaforce_bench.dataset import (
     validate_dataset,
     wrench_history,
 )
+from phaforce_bench.constants import DEFAULT_CAMERAS, OBS_MODES
 from phaforce_bench.geometry import action8_to_action10, quat_to_rot6d
 
-OBS_MODES = ("state", "image")
-DEFAULT_CAMERAS = ("wrist", "left", "right")
-PROPRIO_DIM = 10  # position 3 + rot6d 6 + gripper width 1
+# Optional sample fields by the name a method requests them with (Policy.dataset_fields).
+OPTIONAL_FIELDS = {"wrench_future": ("wrench_future",), "labels": ("contact", "phase"),
+                   "label_targets": ("contact_target", "phase_target")}
+CONTACT_FUTURE_WINDOW = 8  # K_f, the paper's default
+PHASE_OFFSET = 3  # delta, the paper's default
 
 
 def proprio_from_env(tcp_pose, gripper_width):
@@ -132,8 +136,14 @@ class SequenceDataset(torch.utils.data.Dataset):
     """
 
     def __init__(self, path, task=None, obs_mode="state", cameras=DEFAULT_CAMERAS, n_obs_steps=2, horizon=16,
-                 wrench_window=36, contact_future_window=8, phase_offset=3, demos=None):
+                 wrench_window=36, contact_future_window=CONTACT_FUTURE_WINDOW, phase_offset=PHASE_OFFSET,
+                 demos=None, fields=None):
         _check_obs_mode(obs_mode, cameras)
+        fields = tuple(OPTIONAL_FIELDS) if fields is None else tuple(fields)
+        unknown = sorted(set(fields) - set(OPTIONAL_FIELDS))
+        if unknown:
+            raise ValueError(f"unknown dataset field(s) {unknown}: expected some of {sorted(OPTIONAL_FIELDS)}")
+        self.fields = fields
         for name, value, low in (("n_obs_steps", n_obs_steps, 1), ("horizon", horizon, 1),
                                  ("wrench_window", wrench_window, 1),
                                  ("contact_future_window", contact_future_window, 1),
@@ -265,16 +275,19 @@ class SequenceDataset(torch.utils.data.Dataset):
     def __getitem__(self, i):
         obs_idx, act_idx = self._obs_index[i], self._action_index[i]
         t = torch.from_numpy
-        return {
+        sample = {
             "obs": {key: t(value[obs_idx]) for key, value in self._observations.items()},
             "action": t(self._action[act_idx]),
             "action_is_pad": t(self._action_is_pad[i].copy()),
-            "wrench_future": t(self._wrench[act_idx]),
-            "contact": torch.tensor(self._contact[i]),
-            "phase": torch.tensor(self._phase[i]),
-            "contact_target": torch.tensor(self._contact_target[i]),
-            "phase_target": torch.tensor(self._phase_target[i]),
         }
+        if "wrench_future" in self.fields:
+            sample["wrench_future"] = t(self._wrench[act_idx])
+        if "labels" in self.fields:
+            sample["contact"], sample["phase"] = torch.tensor(self._contact[i]), torch.tensor(self._phase[i])
+        if "label_targets" in self.fields:
+            sample["contact_target"] = torch.tensor(self._contact_target[i])
+            sample["phase_target"] = torch.tensor(self._phase_target[i])
+        return sample
 
     def shapes(self):
         """Per-step observation shapes for Policy(config, shapes)."""

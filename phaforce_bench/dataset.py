@@ -24,7 +24,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-SIGNAL_KEYS = ("wrench", "tcp_pose", "gripper_width")
 REQUIRED_DEMO_KEYS = ("actions", "obs/wrench", "obs/tcp_pose", "obs/gripper_width", "labels/contact", "labels/phase")
 IMAGE_COMPRESSION = "lzf"  # fast and lossless; camera frames of simple scenes compress well
 

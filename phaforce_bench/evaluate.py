@@ -1,22 +1,69 @@
 """`phaforce-bench eval`: a policy checkpoint through the slow-fast executor on a task, trial by trial.
 
 Prints the success rate with its 95 % Wilson interval and the task's metrics, and writes one JSONL
-line per trial (seed, outcome, metrics, failure reason), flushed as each trial ends.
+line per trial (seed, outcome, metrics, failure reason) and a summary JSON beside it.
+
+Records say what they are. The summary and every trial line carry the run's record (`run_record`):
+method, profile, task and training task, checkpoint path and SHA-256, config hash, code version, obs
+mode and executor settings, so tables are built from records, never from file names. Both files are
+written at the end, each by write-then-rename, with the same `run_id`; while the trials run, lines go
+to `.<name>.partial` beside them, so a killed or failed evaluation leaves the previous results whole.
 
 Every trial also records `phase_reached`: the furthest of the task's declared phases that its
 labeller finds in the trial's own signals (the phases are declared in execution order). A failure
 reads e.g. "horizon in phase 'pick'": where in the task the policy stopped making progress.
 """
 
+import dataclasses
+import hashlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 
+from phaforce_bench.checks import check_int
 from phaforce_bench.executor import ExecutorConfig, run_episode
+from phaforce_bench.io import atomic_write_json, atomic_write_text, check_writable
 from phaforce_bench.stats import format_rate, wilson_interval
+from phaforce_bench.version import code_version
 
 VIDEO_CAMERA = "left"
+
+
+def file_sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def config_hash(config):
+    """SHA-256 (first 16 hex digits) of the config's canonical JSON: equal configs, equal hashes."""
+    text = json.dumps(config.to_dict(), sort_keys=True, default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def run_record(policy, spec, executor_config, checkpoint=None, meta=None):
+    """What an evaluation is: the method, profile, tasks, checkpoint, config, code and executor settings."""
+    meta = meta or {}
+    trained = policy.task.signature() if policy.task is not None else {}
+    record = {
+        "method": policy.name,
+        "profile": meta.get("profile"),
+        "task": spec.name,
+        "task_version": spec.version,
+        "train_task": meta.get("train_task") or trained.get("name") or spec.demo_task,
+        "checkpoint": str(checkpoint) if checkpoint else None,
+        "checkpoint_sha256": file_sha256(checkpoint) if checkpoint else None,
+        "config_hash": config_hash(policy.config),
+        "code_version": code_version(),
+        "obs_mode": policy.config.obs_mode,
+        "executor": dataclasses.asdict(executor_config),
+    }
+    record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
+    return record
 
 
 def _write_video(path, frames, fps):
@@ -30,45 +77,74 @@ def _write_video(path, frames, fps):
         raise ValueError(f"cannot write video {path}: {e} (a .gif needs no extra codec)") from None
 
 
-def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, video=None, video_size=256, log=print):
-    """Run `trials` episodes (trial i uses seed + i); returns the summary dict."""
+def summary_path(jsonl):
+    return Path(jsonl).with_suffix(".summary.json")
+
+
+def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, video=None, video_size=256, log=print,
+             checkpoint=None, meta=None, header=None):
+    """Run `trials` episodes (trial i uses seed + i); returns the summary dict.
+
+    jsonl: write the per-trial lines there and the summary (with `header`, e.g. date, command and
+    machine, and the run record) to <jsonl stem>.summary.json. checkpoint / meta: where the policy
+    came from and its checkpoint's meta (profile, training task), for the record.
+    """
+    trials = check_int("trials", trials, lo=1)
+    seed = check_int("seed", seed, lo=0)
+    executor_config = executor_config or ExecutorConfig()
+    if policy.task is not None:
+        spec.check_policy_task(policy.task.signature())
+    out = Path(jsonl) if jsonl else None
+    if out:
+        check_writable(out, "--out")
+        check_writable(summary_path(out), "the summary")
+    if video:
+        check_writable(video, "--video")
+    record = run_record(policy, spec, executor_config, checkpoint, meta)
+
     cams = tuple(policy.config.cameras) if policy.config.obs_mode == "image" else ()
     overrides = {}
     if video:
         overrides = {"camera_names": tuple(dict.fromkeys(cams + (VIDEO_CAMERA,))),
                      "camera_size": video_size if not cams else 84}
     env = spec.make_env(policy.config.obs_mode, **overrides)
-    out = Path(jsonl) if jsonl else None
-    if out:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text("")
-    results = []
-    for i in range(trials):
-        episode, rec = run_episode(env, spec, policy, seed + i, config=executor_config or ExecutorConfig(),
-                                   record_images=bool(video) and i == 0)
-        phases = spec.labeller(episode.signals, episode.geometry)[1]
-        metrics = {}
-        if spec.episode_metrics:
-            metrics = {k: float(v) for k, v in spec.episode_metrics(episode.evaluations, phases).items()}
-        reached = spec.phase_names[int(np.max(phases))]
-        row = {"trial": i, "seed": seed + i, "success": bool(episode.success), "length": episode.length,
-               "termination_reason": episode.termination_reason, "phase_reached": reached,
-               "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
-               "metrics": metrics}
-        results.append(row)
-        if out:
-            with out.open("a") as f:
-                f.write(json.dumps(row) + "\n")
-        if video and i == 0:
-            _write_video(video, episode.images[f"{VIDEO_CAMERA}_image"], fps=env.control_freq)
-        log(f"trial {i} (seed {seed + i}): {'success' if row['success'] else 'failure'} in {episode.length} steps")
-    env.close()
+    partial = out.with_name(f".{out.name}.partial") if out else None
+    results, lines = [], []
+    try:
+        if partial:
+            partial.write_text("")
+        for i in range(trials):
+            episode, rec = run_episode(env, spec, policy, seed + i, config=executor_config,
+                                       record_images=bool(video) and i == 0)
+            phases = spec.labeller(episode.signals, episode.geometry)[1]
+            metrics = {}
+            if spec.episode_metrics:
+                metrics = {k: float(v) for k, v in spec.episode_metrics(episode.evaluations, phases).items()}
+            reached = spec.phase_names[int(np.max(phases))]
+            row = {"trial": i, "seed": seed + i, "success": bool(episode.success), "length": episode.length,
+                   "termination_reason": episode.termination_reason, "phase_reached": reached,
+                   "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
+                   "metrics": metrics, "run": record}
+            results.append(row)
+            lines.append(json.dumps(row))
+            if partial:  # progress a reader can follow; the results file is written only at the end
+                with partial.open("a") as f:
+                    f.write(lines[-1] + "\n")
+            if video and i == 0:
+                _write_video(video, episode.images[f"{VIDEO_CAMERA}_image"], fps=env.control_freq)
+            log(f"trial {i} (seed {seed + i}): {'success' if row['success'] else 'failure'} in {episode.length} steps")
+    finally:
+        env.close()
     k = sum(r["success"] for r in results)
     lo, hi = wilson_interval(k, trials)
     failed_in = {p: sum(1 for r in results if not r["success"] and r["phase_reached"] == p) for p in spec.phase_names}
     summary = {"task": spec.name, "trials": trials, "successes": k, "success_rate": k / trials, "wilson95": [lo, hi],
                "metrics": {m: float(np.nanmean([r["metrics"][m] for r in results])) for m in results[0]["metrics"]},
                "failures_by_phase_reached": {p: n for p, n in failed_in.items() if n}}
+    if out:
+        atomic_write_text(out, "\n".join(lines) + "\n")
+        atomic_write_json(summary_path(out), {**(header or {}), "run": record, "results": summary})
+        os.unlink(partial)
     log(f"{spec.name}: SR {format_rate(k, trials)}" + "".join(f"; {m} {v:.3g}" for m, v in summary["metrics"].items()))
     if summary["failures_by_phase_reached"]:
         log("failures by the furthest phase reached: "

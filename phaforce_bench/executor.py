@@ -7,6 +7,11 @@ fresh chunk arrives, its first L steps are discarded (latency matching, as in UM
 planned for instants that have already passed, so execution resumes at chunk index L. At the very
 start there is no previous chunk and the arm holds its initial pose for those L steps.
 
+The chunk a method plans is a phaforce_bench.policy.Chunk: its actions and an optional payload. The
+executor keeps the chunk actually executing (after latency matching) and hands it, with the index of
+the current step in it, to `correct()`: RDP's decoder re-decodes the latent of the executing chunk,
+not of a newer one still "in flight".
+
 Every control step a method with a Fast corrector is called: its FastOutput either carries a
 residual twist delta_xi_t, integrated by phaforce_bench.fast.ResidualIntegrator and composed as
 T_t = T_t^slow o Delta T_t^fast (PhaForce), or an absolute action that replaces the slow one (RDP).
@@ -21,6 +26,7 @@ import torch
 
 from phaforce_bench.data import obs_from_history
 from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
+from phaforce_bench.policy.base import Chunk
 from phaforce_bench.rollout import rollout
 
 
@@ -76,13 +82,13 @@ class SlowFastActor:
         if self.chunk is None:
             return self.hold, -1
         index = min(self.t - self.chunk_start, len(self.chunk) - 1)  # past the chunk's end: hold its last step
-        return self.chunk[index], index
+        return self.chunk.actions[index], index
 
     def act(self, obs):
         cfg = self.config
         self.history = (self.history + [obs])[-self.n_obs:]
         if self.t % cfg.replan_every == 0:  # Slow planner, f_s
-            chunk = np.asarray(self.policy.plan(obs_from_history(self.history, self.obs_mode, self.cameras, self.n_obs)))
+            chunk = Chunk.of(self.policy.plan(obs_from_history(self.history, self.obs_mode, self.cameras, self.n_obs)))
             self.pending = (chunk, self.t)
             self.records["plan_step"].append(self.t)
         if self.pending is not None and self.t >= self.pending[1] + cfg.latency_steps:
@@ -91,7 +97,7 @@ class SlowFastActor:
         slow, index = self._slow_action()
         executed, out = slow, None
         if self.policy.has_corrector:  # Fast corrector, f_c
-            out = self.policy.correct(obs_from_history([obs], self.obs_mode, self.cameras, 1), slow, index)
+            out = self.policy.correct(obs_from_history([obs], self.obs_mode, self.cameras, 1), slow, index, self.chunk)
             if out is not None and out.action is not None:
                 executed = np.asarray(out.action, dtype=np.float64)
             elif out is not None and out.delta_xi is not None:

@@ -31,3 +31,27 @@ def atomic_write_text(path, text: str):
 
 def atomic_write_json(path, obj):
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def check_writable(path, what="output"):
+    """ValueError naming `what` and `path` unless a file can be written there (checked before any work).
+
+    The nearest existing ancestor must be a directory in which a file can be created (a probe file is
+    made and removed: permission bits alone say nothing for root or a read-only mount), and `path`
+    itself must not be a directory.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"cannot write {what} {path}: it is a directory (give a file name)")
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"cannot write {what} {path}: {ancestor} is a file, not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(dir=ancestor, prefix=".phaforce-write-probe.")
+    except OSError as e:
+        raise ValueError(f"cannot write {what} {path}: {ancestor} is not writable ({e.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path

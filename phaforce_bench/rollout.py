@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SIGNAL_KEYS = ("wrench", "tcp_pose", "gripper_width")
+from phaforce_bench.constants import SIGNAL_KEYS
 
 
 @dataclass

@@ -26,7 +26,7 @@ import numpy as np
 
 from phaforce_bench.executor import ExecutorConfig, run_episode
 from phaforce_bench.fast import DEFAULT_LEAK
-from phaforce_bench.policy.base import FastOutput, Policy, PolicyConfig
+from phaforce_bench.policy.base import Chunk, FastOutput, Policy, PolicyConfig
 from phaforce_bench.rollout import Episode
 
 CONTACT_FORCE_CENTER = 2.0  # N: |F| at which p_t^c = 0.5
@@ -69,8 +69,8 @@ class NominalTeacherPolicy(Policy):
 
     plan() returns the nominal slice a_{t:t+H_a-1} (held at its last step past the end); correct()
     returns delta_xi_t = p_t^c sum_k p_t^(k) delta_xi*_{t,k} with p_t the one-hot of the schedule's
-    phase at t. Run it with latency_steps = 0 (no network thinks here), so the executing chunk is
-    always the latest plan and t = planned_at + chunk_index.
+    phase at t, where t = the executing chunk's payload (the nominal step it starts at) + chunk_index.
+    Run it with latency_steps = 0 (no network thinks here).
     """
 
     name = "nominal_teacher"
@@ -82,16 +82,16 @@ class NominalTeacherPolicy(Policy):
         self.replan_every, self.has_corrector, self.contact_prob_fn = replan_every, teacher, contact_prob_fn
 
     def reset(self):
-        self.t, self.planned_at = 0, 0
+        self.t = 0
 
     def plan(self, obs_seq):
-        self.planned_at = self.t
         idx = np.minimum(np.arange(self.t, self.t + self.config.horizon), len(self.actions) - 1)
+        chunk = Chunk(self.actions[idx], payload=self.t)  # payload: the nominal step the chunk starts at
         self.t += self.replan_every
-        return self.actions[idx]
+        return chunk
 
-    def correct(self, obs, slow_action, chunk_index):
-        k = int(self.schedule[min(self.planned_at + chunk_index, len(self.schedule) - 1)])
+    def correct(self, obs, slow_action, chunk_index, chunk):
+        k = int(self.schedule[min(chunk.payload + chunk_index, len(self.schedule) - 1)])
         wrench = obs["wrench_hist"][-1, -1].astype(np.float64)  # the newest sample
         p_c = self.contact_prob_fn(wrench)  # p_t^c
         belief = self.spec.one_hot(k)

@@ -12,7 +12,7 @@ from baselines.dp.modeling_dp import DiffusionPolicy
 from baselines.dp_force.configuration_dp_force import DPForceConfig
 from baselines.dp_force.modeling_dp_force import DiffusionPolicyForceConcat
 from phaforce_bench.geometry import action8_to_action10
-from phaforce_bench.policy import apply_profile, load_policy, save_policy
+from phaforce_bench.policy import Chunk, apply_profile, load_policy, save_policy
 
 SHAPES = {"object_state": (5,), "wrench_hist": (36, 6), "proprio": (10,)}
 
@@ -109,7 +109,9 @@ def obs_seq():
 
 
 def test_plan_returns_an_absolute_chunk_of_env_actions():
-    chunk = make(DiffusionPolicy, DPConfig).eval().plan(obs_seq(), generator=torch.Generator().manual_seed(0))
+    planned = make(DiffusionPolicy, DPConfig).eval().plan(obs_seq(), generator=torch.Generator().manual_seed(0))
+    assert isinstance(planned, Chunk) and planned.payload is None  # DP carries nothing for a corrector
+    chunk = planned.actions
     assert chunk.shape == (16, 8)
     np.testing.assert_allclose(np.linalg.norm(chunk[:, 3:7], axis=1), 1.0, atol=1e-6)
     assert np.all((chunk[:, 7] >= 0) & (chunk[:, 7] <= 0.1))
@@ -160,6 +162,6 @@ def test_a_checkpoint_that_would_run_code_is_not_executed(tmp_path):
             return (print, ("pwned",))
 
     path = tmp_path / "evil.pt"
-    torch.save({"format": "phaforce-bench/policy-v1", "evil": Evil()}, path, pickle_protocol=pickle.DEFAULT_PROTOCOL)
+    torch.save({"format": "phaforce-bench/policy-v2", "evil": Evil()}, path, pickle_protocol=pickle.DEFAULT_PROTOCOL)
     with pytest.raises(ValueError, match="unsafe"):
         load_policy(path)

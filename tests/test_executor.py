@@ -5,7 +5,7 @@ import pytest
 
 from phaforce_bench.executor import ExecutorConfig, SlowFastActor, run_episode
 from phaforce_bench.fast import compose_residual
-from phaforce_bench.policy import FastOutput, Policy, PolicyConfig
+from phaforce_bench.policy import Chunk, FastOutput, Policy, PolicyConfig
 from phaforce_bench.registry import get_task
 from tests import tiny_task  # noqa: F401
 
@@ -30,7 +30,7 @@ class ChunkPolicy(Policy):
         self.chunks.append(chunk)
         return chunk
 
-    def correct(self, obs, slow_action, chunk_index):
+    def correct(self, obs, slow_action, chunk_index, chunk):
         return self.corrector(obs, slow_action, chunk_index)
 
 
@@ -102,3 +102,32 @@ def test_an_episode_is_reproducible_from_its_seed_and_leaves_the_callers_rng_alo
     np.testing.assert_array_equal(runs[0], runs[1])
     assert not np.allclose(runs[0], runs[2])
     np.testing.assert_array_equal(torch.randn(3), before)
+
+
+class PayloadPolicy(ChunkPolicy):
+    """Tags each chunk with the control step it was planned at; records what correct() receives."""
+
+    def __init__(self):
+        super().__init__(corrector=lambda obs, slow, k: None)
+        self.t, self.seen = 0, []
+
+    def plan(self, obs_seq):
+        chunk = Chunk(super().plan(obs_seq), payload=self.t)
+        self.t += 4
+        return chunk
+
+    def correct(self, obs, slow_action, chunk_index, chunk):
+        self.seen.append((None if chunk is None else chunk.payload, chunk_index))
+        if chunk is not None:
+            np.testing.assert_array_equal(slow_action, chunk.actions[chunk_index])
+        return None
+
+
+def test_correct_receives_the_payload_of_the_chunk_executing_after_latency_matching(env):
+    policy = PayloadPolicy()
+    run_episode(env, SPEC, policy, seed=0, config=ExecutorConfig(latency_steps=3), max_steps=16)
+    # Steps 0-2 hold the start pose (no chunk yet); from step 3 the chunk planned at p executes at
+    # index t - p, and the chunk planned at 4 takes over only at step 7, when it arrives.
+    assert policy.seen[:3] == [(None, -1)] * 3
+    for t, (payload, k) in enumerate(policy.seen[3:], start=3):
+        assert payload == 4 * ((t - 3) // 4) and k == t - payload

@@ -12,7 +12,7 @@ from torch.nn import functional as F
 
 from phaforce_bench.policy import Policy, PolicyConfig, load_policy
 from phaforce_bench.registry import register_method
-from phaforce_bench.train import EMA, LOG_COLUMNS, train
+from phaforce_bench.training import EMA, LOG_COLUMNS, train
 
 torch.set_num_threads(1)
 QUIET = {"progress": False, "log": lambda *a: None}
@@ -29,8 +29,8 @@ class LinearPolicy(Policy):
 
     name = "test-train-linear"
 
-    def __init__(self, config, shapes):
-        super().__init__(config, shapes)
+    def __init__(self, config, shapes, task=None):
+        super().__init__(config, shapes, task)
         self.net = nn.Linear(shapes["x"][0], shapes["y"][0])
         self.register_buffer("seen", torch.zeros(()))  # a buffer: the EMA copies it, never averages it
         self.kill_at_step = None  # raise Killed when training reaches this step (1-based)

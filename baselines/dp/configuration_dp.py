@@ -1,6 +1,7 @@
 """Configuration of Diffusion Policy: the shared paper defaults, no force input."""
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from phaforce_bench.policy.base import PolicyConfig
 
@@ -9,3 +10,10 @@ from phaforce_bench.policy.base import PolicyConfig
 class DPConfig(PolicyConfig):
     method: str = "dp"
     use_force: bool = False  # DP (force-concat) sets this: concatenate the pooled force embedding f_t^emb
+    force_hidden: int = 128  # channels of the TCN force encoder (the paper: "lightweight"; not given)
+    d_force: int = 256  # d_f of the pooled force embedding f_t^emb (not given in the paper)
+    profiles: ClassVar[dict] = {
+        "cpu": {"force_hidden": 32, "d_force": 64},
+        "quick": {"force_hidden": 32},
+        "smoke": {"force_hidden": 16},
+    }

@@ -17,7 +17,7 @@ from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
 from phaforce_bench.nn.normalizer import Normalizer
 from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder
-from phaforce_bench.policy.base import Policy
+from phaforce_bench.policy.base import Chunk, Policy
 from baselines.dp.configuration_dp import DPConfig
 
 
@@ -25,8 +25,8 @@ class DiffusionPolicy(Policy):
     name = "dp"
     config_class = DPConfig
 
-    def __init__(self, config, shapes):
-        super().__init__(config, shapes)
+    def __init__(self, config, shapes, task=None):
+        super().__init__(config, shapes, task)
         c = config
         if c.obs_mode == "image":
             self.views = tuple(c.cameras)
@@ -79,11 +79,11 @@ class DiffusionPolicy(Policy):
     # ------------------------------------------------------------ inference
     @torch.no_grad()
     def plan(self, obs_seq, generator=None):
-        """obs_seq: dict of (n_obs, ...) numpy arrays -> action chunk (H_a, 8) of absolute env actions."""
+        """obs_seq: dict of (n_obs, ...) numpy arrays -> Chunk of H_a absolute env actions (H_a, 8)."""
         obs = {k: torch.as_tensor(np.asarray(v))[None] for k, v in obs_seq.items()}
         obs = {k: v if v.dtype == torch.uint8 else v.float() for k, v in obs.items()}
         cond = self.encode_obs(obs)
         chunk = self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0]
         actions = action10_to_action8(chunk.double().numpy())
         actions[:, 7] = np.clip(actions[:, 7], *GRIPPER_WIDTH_RANGE)
-        return actions
+        return Chunk(actions)

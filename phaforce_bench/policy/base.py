@@ -1,9 +1,15 @@
 """One small interface for every method (LeRobot's shape): a config dataclass and a Policy module.
 
+    Policy(config, shapes, task)        task: the TaskSpec (phase names, K, subspace masks B_k, teachers)
     policy.reset()                      start of an episode
-    policy.plan(obs_seq) -> (H_a, 8)    Slow planner at f_s: an absolute action chunk (env actions)
-    policy.correct(obs, slow_action, k) Fast corrector at f_c (methods with one): FastOutput
-    policy.loss(batch) -> (loss, logs)  training
+    policy.plan(obs_seq) -> Chunk       Slow planner at f_s: an absolute action chunk (H_a, 8) of env
+                                        actions, plus an optional method payload (e.g. RDP's latent)
+    policy.correct(obs, slow_action, k, chunk)
+                                        Fast corrector at f_c (methods with one): FastOutput; `chunk` is
+                                        the chunk executing now (after latency matching), k its index
+    policy.loss(batch) -> (loss, logs)  training; methods with several stages implement stage_loss
+    policy.training_stages()            ordered TrainStages (default: one, "main")
+    Policy.dataset_fields               optional SequenceDataset fields the method trains on
 
 `obs_seq` holds the last n_obs_steps observations as phaforce_bench.data.obs_from_history builds
 them: key -> (n_obs, ...) numpy arrays "wrench_hist", "proprio" (TCP position + rot6d + width) and
@@ -12,7 +18,7 @@ of phaforce_bench.data.SequenceDataset carry, from the same function.
 """
 
 from dataclasses import dataclass, field, fields, replace
-from typing import Optional
+from typing import Any, ClassVar, Optional
 
 import numpy as np
 from torch import nn
@@ -30,13 +36,9 @@ class PolicyConfig:
     wrench_window: int = 36  # H_w
     action_dim: int = 10  # xyz + 6D rotation + width
     d_model: int = 1536  # d: 3 views x 512 (the state encoder produces the same size)
-    force_hidden: int = 128  # channels of the TCN force encoder (the paper: "lightweight"; not given)
-    d_force: int = 256  # d_f of the pooled force embedding f_t^emb (not given in the paper)
     unet_down_dims: tuple = (256, 512, 1024)
     diffusion_train_steps: int = 100
     diffusion_inference_steps: int = 10
-    contact_future_window: int = 8  # K_f: y_t^c = OR_{i=1..K_f} contact_{t+i}
-    phase_offset: int = 3  # delta: y_t^phase = phase_{t+delta}
     # optimisation (Diffusion Policy's recipe)
     batch_size: int = 64
     lr: float = 1e-4
@@ -48,6 +50,8 @@ class PolicyConfig:
     ema_max_decay: float = 0.9999
     checkpoint_every: int = 1000
     seed: int = 0
+    # Method-specific profile overrides, merged over PROFILES by apply_profile (a subclass sets its own).
+    profiles: ClassVar[dict] = {}
 
     def to_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -62,26 +66,60 @@ class PolicyConfig:
         return cls(**kwargs)
 
 
-# Named override sets of the paper-default configs (a profile is not a copy of the config).
+# Named override sets of the paper-default configs (a profile is not a copy of the config). These
+# set the shared fields; a method's config class adds its own fields' overrides in `profiles`.
 PROFILES = {
     "paper": {},  # image obs, paper hyperparameters: for a GPU
     # U-Net widths: DP's up path never uses the full-resolution skip, so the half-resolution width
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
     # cpu: a few minutes per method and task on 2 cores (measured: BENCHMARKS.md).
-    "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192), "force_hidden": 32,
-            "d_force": 64, "batch_size": 64, "train_steps": 1500, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
-    "quick": {"obs_mode": "state", "d_model": 64, "unet_down_dims": (48, 96, 192), "force_hidden": 32, "batch_size": 32,
+    "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
+            "batch_size": 64, "train_steps": 1500, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
+    "quick": {"obs_mode": "state", "d_model": 64, "unet_down_dims": (48, 96, 192), "batch_size": 32,
               "train_steps": 600, "warmup_steps": 50, "lr": 3e-4, "checkpoint_every": 200},
-    "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "force_hidden": 16, "batch_size": 8,
+    "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "batch_size": 8,
               "train_steps": 20, "warmup_steps": 2, "lr": 1e-3, "checkpoint_every": 10},
 }
 
 
 def apply_profile(config, profile):
-    """`config` with the overrides of `profile`; a clear error for an unknown profile name."""
+    """`config` with the overrides of `profile` (shared, then the config class's own); a clear error
+    for an unknown profile name."""
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}: expected one of {sorted(PROFILES)}")
-    return replace(config, **PROFILES[profile])
+    return replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
+
+
+@dataclass
+class Chunk:
+    """What the Slow planner returns: an action chunk and whatever the method's corrector needs of it.
+
+    actions: (H_a, 8) absolute env actions a_{t..t+H_a-1}.
+    payload: method-specific (e.g. RDP's latent), handed back to correct() while this chunk executes.
+    """
+
+    actions: np.ndarray
+    payload: Any = None
+
+    def __post_init__(self):
+        self.actions = np.asarray(self.actions, dtype=np.float64)
+        if self.actions.ndim != 2 or self.actions.shape[1] != 8 or len(self.actions) == 0:
+            raise ValueError(f"a chunk's actions have shape {self.actions.shape}: expected (H_a, 8) absolute env "
+                             f"actions (position 3, quaternion xyzw 4, width 1), H_a >= 1")
+
+    @classmethod
+    def of(cls, planned):
+        """A Chunk from what plan() returned: a Chunk, or a bare (H_a, 8) array (no payload)."""
+        return planned if isinstance(planned, cls) else cls(planned)
+
+    def __len__(self):
+        return len(self.actions)
+
+    def __getitem__(self, index):
+        return self.actions[index]
+
+    def __array__(self, dtype=None, copy=None):  # np.asarray(chunk) is its actions
+        return self.actions if dtype is None else self.actions.astype(dtype)
 
 
 @dataclass
@@ -107,12 +145,34 @@ class Policy(nn.Module):
     name = ""
     config_class = PolicyConfig
     has_corrector = False
+    # Optional SequenceDataset fields the method trains on, beyond obs / action / action_is_pad:
+    # "labels" (contact, phase), "label_targets" (contact_target, phase_target), "wrench_future".
+    dataset_fields: tuple = ()
 
-    def __init__(self, config, shapes):
-        """shapes: observation key -> per-step shape, e.g. {"object_state": (5,), "wrench_hist": (36, 6)}."""
+    def __init__(self, config, shapes, task=None):
+        """shapes: observation key -> per-step shape, e.g. {"object_state": (5,), "wrench_hist": (36, 6)}.
+        task: the TaskSpec the policy is for (its phases, subspaces B_k and teachers); the checkpoint
+        records it, and load_policy refuses a task with other phases."""
         super().__init__()
         self.config = config
         self.shapes = {k: tuple(v) for k, v in shapes.items()}
+        self.task = task
+
+    @classmethod
+    def dataset_options(cls, config):
+        """Keyword arguments for SequenceDataset beyond the shared ones: the fields this method trains on
+        and, where it uses them, their windows (e.g. contact_future_window K_f, phase_offset delta)."""
+        return {"fields": tuple(cls.dataset_fields)}
+
+    def training_stages(self):
+        """Ordered training stages (phaforce_bench.training.TrainStage); one by default."""
+        from phaforce_bench.training import TrainStage
+
+        return (TrainStage(),)
+
+    def stage_loss(self, stage, batch):
+        """(loss, logs) of training stage `stage`; single-stage methods implement loss(batch)."""
+        return self.loss(batch)
 
     def reset(self):
         """Clear per-episode state (called by the executor at the start of each episode)."""
@@ -134,6 +194,8 @@ class Policy(nn.Module):
     def plan(self, obs_seq):
         raise NotImplementedError(f"{type(self).__name__} must implement plan(obs_seq)")
 
-    def correct(self, obs, slow_action, chunk_index):
-        """Fast corrector at f_c; only methods with `has_corrector = True` are called."""
+    def correct(self, obs, slow_action, chunk_index, chunk):
+        """Fast corrector at f_c; only methods with `has_corrector = True` are called.
+
+        chunk: the Chunk executing now (None before the first arrives), chunk_index the step within it."""
         return None
