@@ -116,7 +116,7 @@ def _cmd_eval(args):
 
 
 def _cmd_tasks(args):
-    from phaforce_bench.spec import format_task_table
+    from phaforce_bench.registry import format_task_table
 
     print(format_task_table(args.names or None))
 

@@ -15,8 +15,8 @@ the declaration. `register_task` / `register_method` add objects at run time (te
 such a registration lives in its own process only, so spawned workers find it only if they import
 the module that makes it (`imports=` of collect).
 
-A "module:attr" reference is the one way the library points at code of a plug-in (an env class, an
-expert, a validity check): `resolve(ref)` imports it when first needed.
+A task's "module:attr" references (its env class, expert, validity checks) are resolved by
+phaforce_bench.refs.resolve when first needed.
 """
 
 import importlib
@@ -25,25 +25,6 @@ import sys
 
 TASK_GROUP = "phaforce_bench.tasks"
 METHOD_GROUP = "phaforce_bench.methods"
-
-
-def resolve(ref):
-    """The object named by a "package.module:attr" reference (a callable or class is returned as is)."""
-    if not isinstance(ref, str):
-        return ref
-    module_name, sep, attr = ref.partition(":")
-    if not sep or not module_name or not attr:
-        raise ValueError(f"reference {ref!r}: expected 'package.module:attribute'")
-    try:
-        obj = importlib.import_module(module_name)
-    except ModuleNotFoundError as e:
-        raise ValueError(f"reference {ref!r}: cannot import {module_name!r} ({e})") from None
-    for part in attr.split("."):
-        try:
-            obj = getattr(obj, part)
-        except AttributeError:
-            raise ValueError(f"reference {ref!r}: module {module_name!r} has no attribute {attr!r}") from None
-    return obj
 
 
 class Registry:
@@ -167,3 +148,15 @@ def method_names():
 def register_method(cls):
     """Class decorator: register a Policy subclass in this process under its `name`."""
     return METHODS.register(cls)
+
+
+def format_task_table(names=None) -> str:
+    """Markdown table of the declared tasks: phases and the corrective subspace of each phase (the docs read this)."""
+    lines = ["| task (CLI) | environment | phases (in order) | force-critical phases: corrective subspace (teacher) |",
+             "|---|---|---|---|"]
+    for name in names or task_names():
+        spec = get_task(name)
+        critical = "; ".join(
+            f"{p.name}: {' '.join(p.subspace)} ({p.teacher.__doc__})" for p in spec.phases if p.subspace)
+        lines.append(f"| {spec.name} | `{spec.env_name}` | {', '.join(spec.phase_names)} | {critical} |")
+    return "\n".join(lines)

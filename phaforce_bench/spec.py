@@ -144,7 +144,7 @@ class TaskSpec:
 
     def make_expert(self, env, rng):
         """The task's scripted expert for `env`, drawing its noise from `rng`."""
-        from phaforce_bench.registry import resolve
+        from phaforce_bench.refs import resolve
 
         return resolve(self.expert)(env, rng)
 
@@ -199,7 +199,7 @@ class TaskSpec:
         import robosuite
 
         if ":" in self.env:
-            from phaforce_bench.registry import resolve
+            from phaforce_bench.refs import resolve
 
             resolve(self.env)  # importing the class registers it with robosuite
         kwargs = {"robots": "Rizon4s", "obs_mode": obs_mode, "horizon": self.horizon, **self.env_kwargs}
@@ -212,17 +212,3 @@ class TaskSpec:
         out = np.zeros(self.num_phases)
         out[k] = 1.0
         return out
-
-
-def format_task_table(names=None) -> str:
-    """Markdown table of the declared tasks: phases and the corrective subspace of each phase (the docs read this)."""
-    lines = ["| task (CLI) | environment | phases (in order) | force-critical phases: corrective subspace (teacher) |",
-             "|---|---|---|---|"]
-    from phaforce_bench.registry import get_task, task_names
-
-    for name in names or task_names():
-        spec = get_task(name)
-        critical = "; ".join(
-            f"{p.name}: {' '.join(p.subspace)} ({p.teacher.__doc__})" for p in spec.phases if p.subspace)
-        lines.append(f"| {spec.name} | `{spec.env_name}` | {', '.join(spec.phase_names)} | {critical} |")
-    return "\n".join(lines)

@@ -156,7 +156,7 @@ def test_every_task_declares_the_papers_phases_and_corrective_subspaces(task):
 
 
 def test_the_task_table_in_the_docs_is_generated_from_the_declarations():
-    from phaforce_bench.spec import format_task_table
+    from phaforce_bench.registry import format_task_table
 
     table = format_task_table(["usb", "wipe-ood"])
     assert "| usb | `USBPlugIn` | approach, search, recovery, insert, done | search: x y yaw" in table

@@ -233,3 +233,79 @@ def test_the_learning_rate_warms_up_linearly_then_decays_by_cosine(tmp_path):
     assert lrs == pytest.approx(expected, rel=1e-9, abs=1e-12)
     assert lrs[0] == 0.0 and max(lrs) == pytest.approx(config.lr) and lrs.index(max(lrs)) == 6
     assert all(a > b for a, b in zip(lrs[6:], lrs[7:]))
+
+
+@register_method
+class TwoStagePolicy(Policy):
+    """An encoder trained first on its own loss, then a head on the frozen encoder's outputs (the shape of
+    RDP's tokenizer -> latent diffusion and PhaForce's CAP -> Slow / Fast)."""
+
+    name = "test-train-two-stage"
+
+    def __init__(self, config, shapes, task=None):
+        super().__init__(config, shapes, task)
+        self.encoder = nn.Linear(D_IN, D_OUT)
+        self.head = nn.Linear(D_OUT, D_OUT)
+        self.kill_at_step, self.calls, self.encoder_at_head_start = None, 0, None
+
+    def training_stages(self):
+        from phaforce_bench.policy import TrainStage
+
+        return (TrainStage("encoder", ("encoder",), {"train_steps": 20}),
+                TrainStage("head", ("head",), {"train_steps": 30, "lr": 1e-2}))
+
+    def stage_loss(self, stage, batch):
+        x, y = batch["obs"]["x"], batch["y"]
+        if self.training:
+            self.calls += 1
+            if self.calls == self.kill_at_step:
+                raise Killed()
+            x = x + 0.01 * torch.randn_like(x)
+        if stage == "encoder":
+            loss = F.mse_loss(self.encoder(x), y)
+        else:
+            if self.training and self.encoder_at_head_start is None:
+                self.encoder_at_head_start = {k: v.clone() for k, v in self.encoder.state_dict().items()}
+            loss = F.mse_loss(self.head(self.encoder(x).detach()), y)
+        return loss, {"mse": loss.detach()}
+
+
+def make_two_stage(init_seed=0):
+    torch.manual_seed(init_seed)
+    return TwoStagePolicy(make_config(method=TwoStagePolicy.name), {"x": (D_IN,), "y": (D_OUT,)})
+
+
+def test_stages_train_in_order_each_with_its_own_steps_and_earlier_modules_frozen(tmp_path):
+    policy = make_two_stage()
+    summary = train(policy, LinearData(), tmp_path, val_data=LinearData(n=16, seed=1), **QUIET)
+    assert summary["stages"]["encoder"]["steps"] == 20 and summary["stages"]["head"]["steps"] == 30
+    assert (tmp_path / "log_encoder.csv").exists() and (tmp_path / "log_head.csv").exists()
+    final, meta = load_policy(tmp_path / "policy.pt")
+    assert meta["stages_completed"] == ["encoder", "head"]
+    for key, value in policy.encoder_at_head_start.items():  # the head stage never moved the encoder
+        assert torch.equal(final.encoder.state_dict()[key], value), key
+    assert all(p.requires_grad for p in policy.parameters())  # freezing is undone after training
+
+
+def test_a_run_killed_in_a_later_stage_resumes_there_and_ends_with_the_same_weights(tmp_path):
+    data, val = LinearData(n=60), LinearData(n=20, seed=1)
+    train(make_two_stage(), data, tmp_path / "straight", val_data=val, **QUIET)
+    for kill_at in (15, 36):  # inside the encoder stage, and inside the head stage past its checkpoint
+        killed = make_two_stage()
+        killed.kill_at_step = kill_at
+        with pytest.raises(Killed):
+            train(killed, data, tmp_path / f"resumed{kill_at}", val_data=val, **QUIET)
+        train(make_two_stage(init_seed=9), data, tmp_path / f"resumed{kill_at}", val_data=val, resume=True, **QUIET)
+        straight, _ = load_policy(tmp_path / "straight" / "policy.pt")
+        resumed, _ = load_policy(tmp_path / f"resumed{kill_at}" / "policy.pt")
+        for key, value in straight.state_dict().items():
+            assert torch.equal(value, resumed.state_dict()[key]), (kill_at, key)
+
+
+def test_a_stage_naming_an_unknown_submodule_is_refused(tmp_path, monkeypatch):
+    from phaforce_bench.policy import TrainStage
+
+    policy = make_two_stage()
+    monkeypatch.setattr(policy, "training_stages", lambda: (TrainStage("a", ("decoder",)),))
+    with pytest.raises(ValueError, match=r"stage 'a' trains unknown submodule\(s\) \['decoder'\]"):
+        train(policy, LinearData(), tmp_path, **QUIET)

@@ -90,6 +90,21 @@ def apply_profile(config, profile):
     return replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
 
 
+@dataclass(frozen=True)
+class TrainStage:
+    """One stage of a method's training (phaforce_bench.training runs them in order).
+
+    name: passed to Policy.stage_loss(name, batch); "main" for single-stage methods.
+    trainable: names of the policy's submodules this stage trains (prefixes of parameter names);
+        empty = every parameter no earlier stage trained. Earlier stages' modules are frozen.
+    overrides: config fields for this stage only (train_steps, lr, warmup_steps, batch_size, ...).
+    """
+
+    name: str = "main"
+    trainable: tuple = ()
+    overrides: dict = field(default_factory=dict)
+
+
 @dataclass
 class Chunk:
     """What the Slow planner returns: an action chunk and whatever the method's corrector needs of it.
@@ -165,14 +180,16 @@ class Policy(nn.Module):
         return {"fields": tuple(cls.dataset_fields)}
 
     def training_stages(self):
-        """Ordered training stages (phaforce_bench.training.TrainStage); one by default."""
-        from phaforce_bench.training import TrainStage
-
+        """Ordered training stages (TrainStage); one, "main", by default."""
         return (TrainStage(),)
 
     def stage_loss(self, stage, batch):
         """(loss, logs) of training stage `stage`; single-stage methods implement loss(batch)."""
         return self.loss(batch)
+
+    def fit_normalizer(self, stats):
+        """Fit normalisation statistics (kept inside the state_dict) from SequenceDataset.stats()
+        arrays; a method without a normalizer ignores them."""
 
     def reset(self):
         """Clear per-episode state (called by the executor at the start of each episode)."""

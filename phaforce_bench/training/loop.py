@@ -30,13 +30,13 @@ are skipped) and reaches the same final weights as an uninterrupted run (same de
 
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
 from torch.utils.data import DataLoader
 
 from phaforce_bench.io import atomic_write_json
+from phaforce_bench.policy.base import TrainStage  # noqa: F401  (re-exported by phaforce_bench.training)
 from phaforce_bench.policy.checkpoint import save_policy
 from phaforce_bench.training.batches import batch_size as _batch_size
 from phaforce_bench.training.batches import check_finite, to_device, validation_loss
@@ -49,21 +49,6 @@ from phaforce_bench.training.state import config_dict, load_weights, read_train_
 POLICY_FILE, STATE_FILE, LOG_FILE, CONFIG_FILE = "policy.pt", "train_state.pt", "log.csv", "config.json"
 ROWS_PER_CHECKPOINT = 10  # log.csv gets a row every checkpoint_every / 10 steps (and at every checkpoint)
 LOSS_SMOOTHING = 0.95  # progress bar: exponential smoothing of the per-step loss
-
-
-@dataclass(frozen=True)
-class TrainStage:
-    """One stage of a method's training.
-
-    name: passed to policy.stage_loss(name, batch); "main" for single-stage methods.
-    trainable: names of the policy's submodules this stage trains (prefixes of parameter names);
-        empty = every parameter no earlier stage trained.
-    overrides: config fields for this stage only (train_steps, lr, warmup_steps, batch_size, ...).
-    """
-
-    name: str = "main"
-    trainable: tuple = ()
-    overrides: dict = field(default_factory=dict)
 
 
 def _stage_config(config, stage):
