@@ -3,12 +3,14 @@
 import mujoco
 import numpy as np
 
+from phaforce_bench.checks import check_int
+from phaforce_bench.constants import DEFAULT_CAMERAS  # noqa: F401  (re-exported: the public names, in order)
 from phaforce_bench.geometry import mat_to_quat
 
 # Public camera names -> MJCF camera names. `wrist` is robosuite's eye_in_hand camera at the flange.
 CAMERA_MJCF_NAMES = {"wrist": "robot0_eye_in_hand", "left": "left", "right": "right"}
-DEFAULT_CAMERAS = ("wrist", "left", "right")
 DEFAULT_CAMERA_SIZE = 84
+MIN_CAMERA_SIZE = 8  # px
 
 
 def look_at_quat(pos, target, up=(0.0, 0.0, 1.0)):
@@ -37,6 +39,37 @@ def validate_camera_names(camera_names):
     if len(set(camera_names)) != len(camera_names):
         raise ValueError(f"camera_names={camera_names}: each camera may appear once")
     return camera_names
+
+
+def camera_sizes(cameras, camera_size=None, camera_heights=None, camera_widths=None):
+    """{camera: (height, width)} from `camera_size` and robosuite's `camera_heights` / `camera_widths`.
+
+    camera_size: an int (height = width) or (height, width), shared by every camera; default 84.
+    camera_heights, camera_widths: robosuite's form, an int or one int per camera; each defaults to
+    camera_size. Given together with camera_size, they must agree (a ValueError says where not).
+    """
+    if camera_size is None:
+        base = (DEFAULT_CAMERA_SIZE, DEFAULT_CAMERA_SIZE)
+    else:
+        pair = (camera_size, camera_size) if isinstance(camera_size, (int, np.integer)) else tuple(camera_size)
+        if len(pair) != 2:
+            raise ValueError(f"camera_size={camera_size!r}: expected an int or (height, width) of at least "
+                             f"{MIN_CAMERA_SIZE} px")
+        base = tuple(check_int("camera_size", v, lo=MIN_CAMERA_SIZE) for v in pair)
+    per_dim = []
+    for dim, (name, value) in enumerate((("camera_heights", camera_heights), ("camera_widths", camera_widths))):
+        if value is None:
+            per_dim.append([base[dim]] * len(cameras))
+            continue
+        values = [value] * len(cameras) if isinstance(value, (int, np.integer)) else list(value)
+        if cameras and len(values) != len(cameras):
+            raise ValueError(f"{name}={value!r}: expected an int or one value per camera of {list(cameras)}")
+        values = [check_int(name, v, lo=MIN_CAMERA_SIZE) for v in values]
+        if camera_size is not None and any(v != base[dim] for v in values):
+            raise ValueError(f"{name}={value!r} conflicts with camera_size={camera_size!r} "
+                             f"({'height' if dim == 0 else 'width'} {base[dim]} px): give one of them, or equal values")
+        per_dim.append(values)
+    return {cam: (h, w) for cam, h, w in zip(cameras, *per_dim)}
 
 
 def apply_fast_render_settings(render_context):

@@ -20,6 +20,8 @@ Observation modes. `obs_mode="image"`: the three cameras. `obs_mode="state"`: no
 (default sigma 2.5 mm in position, 2 deg in angle, `perception_noise`) and no hidden quantities.
 """
 
+import os
+import sys
 from collections import OrderedDict
 
 import mujoco
@@ -29,27 +31,41 @@ from robosuite.models.arenas import TableArena
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.observables import Observable, sensor
 
+from phaforce_bench.checks import check_int, check_number
+from phaforce_bench.constants import ACTION_DIM, CONTROL_FREQ, DEFAULT_CAMERAS, GRIPPER_WIDTH_RANGE, OBS_MODES
 from phaforce_bench.geometry import validate_quat
 from robosuite_tasks.cameras import (
     CAMERA_MJCF_NAMES,
-    DEFAULT_CAMERA_SIZE,
-    DEFAULT_CAMERAS,
     apply_fast_render_settings,
+    camera_sizes,
     look_at_quat,
     validate_camera_names,
 )
 from robosuite_tasks.controller import DEFAULT_STIFFNESS, CartesianImpedanceController, ImpedanceGains
-from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE, RIZON4S_HOME_QPOS
+from robosuite_tasks.rizon4s import FLANGE_REACH, RIZON4S_HOME_QPOS, TCP_OFFSET
 from robosuite_tasks.wrench import H_W, FlangeWrenchSensor
 
-CONTROL_FREQ = 24  # f_c, Hz
 PHYSICS_TIMESTEP = 1.0 / 480.0  # divides 1/24 s exactly: 20 substeps per control step
-ACTION_DIM = 8  # position (3) + quaternion xyzw (4) + gripper width (1)
 SUPPORTED_ROBOTS = ("Rizon4s",)
 WORKSPACE_RADIUS = 2.0  # m from the robot base: a target beyond is a unit error, not a pose
-OBS_MODES = ("image", "state")
+ACTION_QUAT_TOL = 1e-2  # |norm - 1| of an action quaternion that parse_action normalises rather than refuses
+# The action space's position box: the arm's reach around the base, from a press depth under the
+# table top up. Its corners (< 1.7 m from the base) lie inside WORKSPACE_RADIUS: parse_action
+# accepts every sample of it.
+ARM_REACH = FLANGE_REACH + TCP_OFFSET  # m, base to TCP
+TABLE_PRESS_DEPTH = 0.1  # m below the table top: a compliant press targets a point under the surface
 # Per-episode perception error of the state observation: (position m, angle rad), one sigma.
 DEFAULT_PERCEPTION_NOISE = (0.0025, np.deg2rad(2.0))
+RENDERERS = ("mjviewer", "mujoco")  # robosuite's on-screen viewers: MuJoCo's passive viewer, OpenCV window
+# robosuite arguments this scene fixes: the values accepted, and why no other one is.
+FIXED_ROBOSUITE_ARGS = {
+    "gripper_types": (("default", "GravGripper"), "the Rizon 4s carries its Grav-like gripper"),
+    "initialization_noise": ((None,), "each task sets the start pose in _reset_task, drawn from self.rng"),
+    "lite_physics": ((True,), "the impedance law runs between mj_step1 and mj_step2 at every substep"),
+    "hard_reset": ((False,), "the scene is built once; reset re-places the objects in it"),
+    "camera_depths": ((False,), "the cameras give RGB images only"),
+    "camera_segmentations": ((None,), "the cameras give RGB images only"),
+}
 
 TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
 TABLE_TOP_Z = 0.8
@@ -62,11 +78,12 @@ EXTERNAL_CAMERA_POSES = {
 EXTERNAL_CAMERA_FOVY = 50
 
 
-class ContactRichEnv(ManipulationEnv):
-    # Seconds of physics run at reset with the arm holding its start pose, so contacts set up by
-    # `_reset_task` (e.g. a grasped tool) carry their load before the F/T history starts.
-    settle_time = 0.0
+def check_seed(seed):
+    """`seed` as None or a non-negative int (numpy ints too); a ValueError naming `seed` otherwise."""
+    return None if seed is None else check_int("seed", seed, lo=0)
 
+
+class ContactRichEnv(ManipulationEnv):
     """Rizon 4s at a table: the base scene and control stack of every contact-rich task.
 
     The base scene has no objects and never succeeds; it is directly usable (`robosuite.make(
@@ -74,25 +91,55 @@ class ContactRichEnv(ManipulationEnv):
 
     Args:
         robots: must be "Rizon4s".
-        obs_mode: "image" (cameras) or "state" (perceived object state, no cameras).
-        camera_names: subset of ("wrist", "left", "right"); default: all three in image mode, none in
-            state mode.
+        obs_mode: "image" (cameras) or "state" (perceived object state, no cameras by default).
+        camera_names: subset of ("wrist", "left", "right"), a str or a list; default: all three in image
+            mode, none in state mode.
         camera_size: image height = width in pixels (default 84), or (height, width).
         stiffness: Cartesian stiffness in the TCP frame, [N/m]*3 + [N*m/rad]*3.
         damping_ratio: zeta of the impedance law.
         wrench_noise_std: (force N, torque N*m) white noise of each F/T sample.
         render_quality: "fast" (no shadows, reflections, multisampling) or "default".
-        horizon: episode length in control steps.
         perception_noise: (position m, angle rad) sigma of the per-episode perception error.
-        seed: seed of the env's numpy Generator (`self.rng`); `reset(seed=...)` reseeds it.
+        horizon: episode length in control steps.
+        ignore_done: never end the episode at the horizon (a simulation instability still ends it).
+        seed: None or a non-negative int, the seed of the env's numpy Generator (`self.rng`);
+            `reset(seed=...)` reseeds it.
+
+    robosuite's standard arguments, so `robosuite.make(name, robots="Rizon4s", has_renderer=False,
+    has_offscreen_renderer=False, use_camera_obs=False)` builds every task. A value this scene cannot
+    honour is a ValueError that says why, never a silent change:
+        use_camera_obs: False: no camera observables (in either obs_mode; camera_names must then be
+            empty). True: the cameras of camera_names, default all three (in state mode too).
+            None (default): as obs_mode and camera_names say.
+        camera_heights, camera_widths: an int or one int per camera, as in robosuite. Each defaults
+            to camera_size; given together with camera_size they must agree.
+        has_offscreen_renderer: default: on exactly when there are cameras. False with cameras is
+            an error (robosuite would fail later, deep in its sensor checks).
+        has_renderer: robosuite's on-screen viewer (`renderer`, default "mjviewer": MuJoCo's
+            passive viewer, synced every step; "mujoco": robosuite's OpenCV window, drawn by
+            `env.render()`). Needs a display: without one (DISPLAY unset) it is a RuntimeError that
+            names DISPLAY and MUJOCO_GL (offscreen images need neither).
+        render_camera: the viewer's camera: None (free camera), a public camera name or an MJCF
+            camera of the scene (e.g. robosuite's "frontview").
+        control_freq: only f_c = 24 Hz (the policies, the wrench history and phase timings assume it).
+        reward_shaping: only False. The reward is the sparse success indicator (1.0 on the steps
+            where the task's success condition holds, else 0.0); no shaped reward is defined.
+        gripper_types, initialization_noise, lite_physics, hard_reset, camera_depths,
+            camera_segmentations: fixed by the scene (FIXED_ROBOSUITE_ARGS); only their fixed
+            value is accepted. controller_configs is refused: see stiffness and damping_ratio.
+        Other robosuite arguments (render_collision_mesh, render_gpu_device_id, ...) pass through.
     """
+
+    # Seconds of physics run at reset with the arm holding its start pose, so contacts set up by
+    # `_reset_task` (e.g. a grasped tool) carry their load before the F/T history starts.
+    settle_time = 0.0
 
     def __init__(
         self,
         robots="Rizon4s",
         obs_mode="image",
         camera_names=None,
-        camera_size=DEFAULT_CAMERA_SIZE,
+        camera_size=None,
         stiffness=DEFAULT_STIFFNESS,
         damping_ratio=1.0,
         wrench_noise_std=(0.05, 0.002),
@@ -104,6 +151,12 @@ class ContactRichEnv(ManipulationEnv):
         has_offscreen_renderer=None,
         render_camera=None,
         seed=None,
+        use_camera_obs=None,
+        camera_heights=None,
+        camera_widths=None,
+        renderer="mjviewer",
+        control_freq=CONTROL_FREQ,
+        reward_shaping=False,
         **kwargs,
     ):
         names = [robots] if isinstance(robots, str) else list(robots)
@@ -114,23 +167,31 @@ class ContactRichEnv(ManipulationEnv):
                 "controller_configs is not used: ContactRichEnv tracks absolute TCP targets with its own "
                 "Cartesian impedance controller; set stiffness=(kx, ky, kz, krx, kry, krz) and damping_ratio instead"
             )
+        self._check_fixed_robosuite_args(kwargs)
         if render_quality not in ("fast", "default"):
             raise ValueError(f"render_quality={render_quality!r}: expected 'fast' or 'default'")
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode={obs_mode!r}: expected one of {OBS_MODES}")
+        if check_number("control_freq", control_freq, unit="Hz") != CONTROL_FREQ:
+            raise ValueError(
+                f"control_freq={control_freq!r}: the benchmark runs at f_c = {CONTROL_FREQ} Hz (policies, the "
+                f"wrench history and phase timings assume it); leave control_freq unset or pass {CONTROL_FREQ}"
+            )
+        if reward_shaping:
+            raise ValueError(
+                f"reward_shaping={reward_shaping!r}: the reward of phaforce-bench tasks is the sparse success "
+                "indicator (1.0 when the task succeeds, else 0.0); no shaped reward is defined for them"
+            )
+        seed = check_seed(seed)
         self.obs_mode = obs_mode
-        if camera_names is None:
-            camera_names = DEFAULT_CAMERAS if obs_mode == "image" else ()
-        self.public_camera_names = validate_camera_names(camera_names)
+        self.public_camera_names = self._resolve_cameras(obs_mode, camera_names, use_camera_obs)
         noise = np.asarray(perception_noise, dtype=np.float64)
         if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
             raise ValueError(f"perception_noise={perception_noise!r}: expected (position m, angle rad) >= 0")
         self.perception_noise = noise
-        if isinstance(camera_size, (int, np.integer)):
-            camera_size = (int(camera_size), int(camera_size))
-        if len(camera_size) != 2 or min(camera_size) < 8:
-            raise ValueError(f"camera_size={camera_size!r}: expected an int or (height, width) of at least 8 px")
-        self.camera_size = tuple(int(s) for s in camera_size)
+        self.camera_sizes = camera_sizes(self.public_camera_names, camera_size, camera_heights, camera_widths)
+        sizes = set(self.camera_sizes.values())
+        self.camera_size = sizes.pop() if len(sizes) == 1 else None  # (height, width) that every camera shares
         self.gains = ImpedanceGains(stiffness=tuple(stiffness), damping_ratio=damping_ratio)
         self.wrench_noise_std = tuple(wrench_noise_std)
         self.render_quality = render_quality
@@ -139,6 +200,13 @@ class ContactRichEnv(ManipulationEnv):
         self.termination_reason = None
         if has_offscreen_renderer is None:
             has_offscreen_renderer = bool(self.public_camera_names)
+        if self.public_camera_names and not has_offscreen_renderer:
+            raise ValueError(
+                f"has_offscreen_renderer=False, but the cameras {list(self.public_camera_names)} render through it "
+                f"(obs_mode={obs_mode!r}, camera_names={camera_names!r}): leave has_offscreen_renderer unset, or ask "
+                "for no cameras (use_camera_obs=False, camera_names=() or obs_mode='state')"
+            )
+        render_camera = self._resolve_viewer(has_renderer, renderer, render_camera)
         super().__init__(
             robots=names,
             gripper_types="default",
@@ -147,6 +215,7 @@ class ContactRichEnv(ManipulationEnv):
             has_renderer=has_renderer,
             has_offscreen_renderer=has_offscreen_renderer,
             render_camera=render_camera,
+            renderer=renderer,
             control_freq=CONTROL_FREQ,
             lite_physics=True,
             horizon=horizon,
@@ -156,6 +225,66 @@ class ContactRichEnv(ManipulationEnv):
             seed=seed,
             **kwargs,
         )
+        self.use_camera_obs = bool(self.public_camera_names)  # robosuite's flag, true to what the env observes
+
+    @staticmethod
+    def _check_fixed_robosuite_args(kwargs):
+        for name, (accepted, why) in FIXED_ROBOSUITE_ARGS.items():
+            if name not in kwargs:
+                continue
+            value = kwargs.pop(name)
+            values = value if isinstance(value, (list, tuple)) else [value]
+            if not all(any(v is a or (type(v) is type(a) and v == a) for a in accepted) for v in values):
+                raise ValueError(f"{name}={value!r}: ContactRichEnv accepts only {' or '.join(map(repr, accepted))} "
+                                 f"({why})")
+
+    @staticmethod
+    def _resolve_cameras(obs_mode, camera_names, use_camera_obs):
+        """The public camera names from obs_mode, camera_names and robosuite's use_camera_obs."""
+        if use_camera_obs is None:
+            if camera_names is None:
+                camera_names = DEFAULT_CAMERAS if obs_mode == "image" else ()
+            return validate_camera_names(camera_names)
+        if not isinstance(use_camera_obs, (bool, np.bool_)):
+            raise ValueError(f"use_camera_obs={use_camera_obs!r}: expected True, False or None")
+        if not use_camera_obs:
+            if camera_names is not None and validate_camera_names(camera_names):
+                raise ValueError(f"use_camera_obs=False contradicts camera_names={camera_names!r}: "
+                                 "drop one of them (use_camera_obs=False means no cameras)")
+            return ()
+        cameras = validate_camera_names(DEFAULT_CAMERAS if camera_names is None else camera_names)
+        if not cameras:
+            raise ValueError(f"use_camera_obs=True needs at least one camera; camera_names={camera_names!r}")
+        return cameras
+
+    @staticmethod
+    def _resolve_viewer(has_renderer, renderer, render_camera):
+        """robosuite's on-screen viewer settings, checked before the scene is built; the MJCF camera names."""
+        if renderer not in RENDERERS:
+            raise ValueError(f"renderer={renderer!r}: expected one of {RENDERERS} (robosuite's viewers)")
+        if render_camera is not None:
+            cams = [render_camera] if isinstance(render_camera, str) else list(render_camera)
+            render_camera = [CAMERA_MJCF_NAMES.get(c, c) for c in cams]
+            if renderer == "mjviewer" and len(render_camera) != 1:
+                raise ValueError(f"render_camera={cams!r}: renderer='mjviewer' shows one camera (or None: free camera)")
+        if has_renderer and sys.platform.startswith("linux") and not (
+                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise RuntimeError(
+                f"has_renderer=True opens robosuite's on-screen viewer (renderer={renderer!r}), which needs a display, "
+                "but DISPLAY (and WAYLAND_DISPLAY) is unset: this is a headless machine. Use has_renderer=False; "
+                f"images still come from the offscreen renderer (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}; egl or "
+                "osmesa work headless): camera observations, or ContactRichGymEnv(render_mode='rgb_array')"
+            )
+        return render_camera
+
+    def initialize_renderer(self):
+        if self.render_camera is not None:
+            known = [self.sim.model.camera_id2name(i) for i in range(self.sim.model.ncam)]
+            unknown = [c for c in self.render_camera if c not in known]
+            if unknown:
+                raise ValueError(f"render_camera: unknown camera(s) {unknown}: expected None (free camera), one of "
+                                 f"{list(CAMERA_MJCF_NAMES)} or an MJCF camera of the scene {known}")
+        super().initialize_renderer()
 
     # ------------------------------------------------------------------ model
     def _task_objects(self):
@@ -216,7 +345,11 @@ class ContactRichEnv(ManipulationEnv):
             m, d, m.sensor_adr[force_id], m.sensor_adr[torque_id], self.ft_site_id, self.tcp_site_id,
             self.gripper_body_id, history=H_W, noise_std=self.wrench_noise_std, rng=self.rng,
         )
-        self.robot_base_pos = self.sim.data.body_xpos[self.sim.model.body_name2id(robot.robot_model.root_body)].copy()
+        # The fixed base hangs off the world body, so its model position is its world position. (Not
+        # body_xpos: robosuite runs this again at every reset, on data zeroed by sim.reset().)
+        base_id = self.sim.model.body_name2id(robot.robot_model.root_body)
+        assert m.body_parentid[base_id] == 0, "the robot base must be a child of the world body"
+        self.robot_base_pos = m.body_pos[base_id].copy()
 
     # ------------------------------------------------------------ observables
     def _setup_observables(self):
@@ -255,7 +388,7 @@ class ContactRichEnv(ManipulationEnv):
 
     def _camera_sensor(self, cam):
         mjcf_name = CAMERA_MJCF_NAMES[cam]
-        height, width = self.camera_size
+        height, width = self.camera_sizes[cam]
 
         @sensor(modality="image")
         def camera(obs_cache):
@@ -272,9 +405,13 @@ class ContactRichEnv(ManipulationEnv):
 
     # ----------------------------------------------------------------- reset
     def reset(self, seed=None):
-        """Reset the episode; with `seed`, the episode (and everything drawn from `self.rng`) is reproducible."""
+        """Reset the episode; with `seed`, the episode (and everything drawn from `self.rng`) is reproducible.
+
+        `seed`: None (continue the current generator) or a non-negative int (numpy ints too).
+        """
+        seed = check_seed(seed)
         if seed is not None:
-            self.seed = int(seed)
+            self.seed = seed
             self.rng = np.random.default_rng(self.seed)
         return super().reset()
 
@@ -299,10 +436,24 @@ class ContactRichEnv(ManipulationEnv):
         self.wrench_sensor.reset()
 
     # ------------------------------------------------------------------ step
+    def workspace_box(self):
+        """(low (3,), high (3,)) world-frame box of TCP targets: ARM_REACH around the base, from
+        TABLE_PRESS_DEPTH under the table top up to ARM_REACH above the base. Inside WORKSPACE_RADIUS."""
+        low = self.robot_base_pos - ARM_REACH
+        high = self.robot_base_pos + ARM_REACH
+        low[2] = self.table_offset[2] - TABLE_PRESS_DEPTH
+        return low, high
+
     @property
     def action_spec(self):
-        low = np.concatenate((np.full(7, -np.inf), [GRIPPER_WIDTH_RANGE[0]]))
-        high = np.concatenate((np.full(7, np.inf), [GRIPPER_WIDTH_RANGE[1]]))
+        """(low, high) of a_t: the workspace box, quaternion components in [-1, 1], the gripper width range.
+
+        Every action inside it that has a unit quaternion is accepted by `parse_action` (which itself
+        accepts any target within WORKSPACE_RADIUS of the base).
+        """
+        box_low, box_high = self.workspace_box()
+        low = np.concatenate((box_low, np.full(4, -1.0), [GRIPPER_WIDTH_RANGE[0]]))
+        high = np.concatenate((box_high, np.full(4, 1.0), [GRIPPER_WIDTH_RANGE[1]]))
         return low, high
 
     @property
@@ -312,7 +463,7 @@ class ContactRichEnv(ManipulationEnv):
     def parse_action(self, action):
         """Validate a_t: (target position (3,), unit quaternion xyzw (4,), width). Clear errors on bad input.
 
-        A slightly non-unit quaternion (|norm - 1| <= 1e-2) is normalised; anything else is an error.
+        A slightly non-unit quaternion (|norm - 1| <= ACTION_QUAT_TOL) is normalised; anything else is an error.
         """
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (ACTION_DIM,):
@@ -327,7 +478,7 @@ class ContactRichEnv(ManipulationEnv):
                 f"action position {pos}: more than {WORKSPACE_RADIUS} m from the robot base at "
                 f"{np.round(self.robot_base_pos, 3)} (positions are in metres, world frame)"
             )
-        quat = validate_quat(a[3:7], name="action quaternion (xyzw)")
+        quat = validate_quat(a[3:7], name="action quaternion (xyzw)", tol=ACTION_QUAT_TOL)
         width = a[7]
         lo, hi = GRIPPER_WIDTH_RANGE
         if not (np.isfinite(width) and lo - 1e-9 <= width <= hi + 1e-9):
@@ -355,7 +506,17 @@ class ContactRichEnv(ManipulationEnv):
         self._check_instability()
         self._update_observables(force=True)
         reward, done, info = self._post_action(action)
+        if self.has_renderer:
+            self._update_viewer()
         return self._get_observations(), reward, done, info
+
+    def _update_viewer(self):
+        # robosuite's step syncs its on-screen viewer (and relaunches mjviewer, which reset closes);
+        # this step replaces robosuite's, so it does the same.
+        if self.viewer is None and self.renderer == "mjviewer":
+            self.initialize_renderer()
+        if self.viewer is not None and self.renderer != "mujoco":
+            self.viewer.update()
 
     def _post_action(self, action):
         reward, done, info = super()._post_action(action)

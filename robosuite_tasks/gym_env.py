@@ -5,34 +5,53 @@ import numpy as np
 import robosuite
 from gymnasium import spaces
 
-from robosuite_tasks.rizon4s import GRIPPER_WIDTH_RANGE
+from phaforce_bench.constants import CONTROL_FREQ
+from robosuite_tasks.cameras import CAMERA_MJCF_NAMES, DEFAULT_CAMERA_SIZE
+from robosuite_tasks.contact_env import ACTION_QUAT_TOL, check_seed
 
 GYM_NAMESPACE = "phaforce_bench"
+RENDER_CAMERA = "left"  # what render_mode="rgb_array" shows when the env has no camera observables
+
+
+def _float32_inside(low, high):
+    """float32 bounds rounded inward, so a float32 sample cast back to float64 stays in [low, high]."""
+    lo, hi = np.asarray(low, dtype=np.float32), np.asarray(high, dtype=np.float32)
+    lo = np.where(lo.astype(np.float64) < low, np.nextafter(lo, np.float32(np.inf)), lo)
+    hi = np.where(hi.astype(np.float64) > high, np.nextafter(hi, np.float32(-np.inf)), hi)
+    return lo, hi
 
 
 class ContactRichGymEnv(gym.Env):
     """A robosuite ContactRichEnv (or task subclass) behind the Gymnasium API.
 
     Observations are a Dict of the env's own keys (wrench, wrench_hist, tcp_pose, gripper_width,
-    `<camera>_image`, plus task keys); the action is the env's 8-D absolute TCP pose + width.
+    `<camera>_image`, plus task keys), each space with the dtype and shape reset/step return. The
+    action is the env's 8-D absolute TCP pose + width, a float32 Box with the env's finite
+    `action_spec`: the workspace box around the robot base, quaternion components in [-1, 1], the
+    gripper width range. Any non-zero quaternion is accepted: the wrapper scales it to unit norm (one
+    already within the env's tolerance is passed on unchanged and the env normalises it), so every
+    `action_space.sample()` is a valid action; a zero quaternion has no orientation and is an error.
     `terminated` is set on success or a simulation instability, `truncated` at the horizon.
+    `render_mode="rgb_array"` shows the first camera, or the `left` camera if the env has none.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 24}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FREQ}
 
     def __init__(self, env_name="ContactRichEnv", render_mode=None, **env_kwargs):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r}: expected None or one of {self.metadata['render_modes']}")
         if ":" in env_name:  # a "module:Class" reference (TaskSpec.env): importing it registers the class
-            from phaforce_bench.registry import resolve
+            from phaforce_bench.refs import resolve
 
             env_name = resolve(env_name).__name__
         env_kwargs.setdefault("robots", "Rizon4s")
+        if render_mode == "rgb_array":
+            env_kwargs.setdefault("has_offscreen_renderer", True)  # render() draws a camera even without camera obs
         self.env = robosuite.make(env_name, **env_kwargs)
         self.render_mode = render_mode
         obs = self.env.reset()
         self.observation_space = spaces.Dict({k: self._space_for(k, v) for k, v in self._filter(obs).items()})
-        low = np.concatenate((np.full(7, -np.inf), [GRIPPER_WIDTH_RANGE[0]])).astype(np.float32)
-        high = np.concatenate((np.full(7, np.inf), [GRIPPER_WIDTH_RANGE[1]])).astype(np.float32)
-        self.action_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(*_float32_inside(*self.env.action_spec), dtype=np.float32)
 
     @staticmethod
     def _filter(obs):
@@ -47,24 +66,40 @@ class ContactRichGymEnv(gym.Env):
         return spaces.Box(-np.inf, np.inf, shape=value.shape, dtype=value.dtype)
 
     def reset(self, *, seed=None, options=None):
+        seed = check_seed(seed)  # before Gymnasium's own check, which refuses numpy ints
         super().reset(seed=seed)
         obs = self.env.reset(seed=seed)
         return self._filter(obs), {}
 
     def step(self, action):
-        obs, reward, done, info = self.env.step(np.asarray(action, dtype=np.float64))
+        obs, reward, done, info = self.env.step(self.unit_quaternion_action(action))
         evaluation = info["evaluate"]
         terminated = bool(evaluation["success"] or evaluation["unstable"])
         truncated = bool(done and not terminated)
         return self._filter(obs), reward, terminated, truncated, info
 
+    @staticmethod
+    def unit_quaternion_action(action):
+        """`action` as float64 with its quaternion (entries 3:7) scaled to unit norm; zero is a ValueError."""
+        a = np.array(action, dtype=np.float64)
+        if a.shape != (8,):
+            return a  # the env's parse_action names the expected shape
+        norm = np.linalg.norm(a[3:7])
+        if norm == 0.0:
+            raise ValueError(f"action quaternion (xyzw) {a[3:7]} is zero: it has no orientation; "
+                             "any non-zero quaternion is scaled to unit norm")
+        if np.isfinite(norm) and abs(norm - 1.0) > ACTION_QUAT_TOL:
+            a[3:7] /= norm
+        return a
+
     def render(self):
-        if self.render_mode == "rgb_array":
-            name = self.env.public_camera_names[0] if self.env.public_camera_names else None
-            if name is None:
-                raise ValueError("render_mode='rgb_array' needs at least one camera in camera_names")
+        if self.render_mode != "rgb_array":
+            return None
+        if self.env.public_camera_names:
+            name = self.env.public_camera_names[0]
             return self.env._get_observations(force_update=True)[f"{name}_image"]
-        return None
+        return self.env.sim.render(camera_name=CAMERA_MJCF_NAMES[RENDER_CAMERA], width=DEFAULT_CAMERA_SIZE,
+                                   height=DEFAULT_CAMERA_SIZE)[::-1].copy()
 
     def close(self):
         self.env.close()

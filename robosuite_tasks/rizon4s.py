@@ -10,13 +10,14 @@ from robosuite.models.grippers.gripper_model import GripperModel
 from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
 from robosuite.robots import register_robot_class
 
+from phaforce_bench.constants import GRIPPER_WIDTH_RANGE  # noqa: F401  (re-exported)
 from robosuite_tasks.assets import asset_path
 
 # Flexiv's home pose: flange at ~(0.687, -0.113, 0.284) m from the base, pointing straight down.
 RIZON4S_HOME_QPOS = np.array([0.0, -0.69813, 0.0, 1.5708, 0.0, 0.69813, 0.0])
 # TCP 0.15 m past the flange (Grav GN01), between the finger pads.
 TCP_OFFSET = 0.15
-GRIPPER_WIDTH_RANGE = (0.0, 0.10)  # metres, finger opening
+FLANGE_REACH = 0.78  # m, Flexiv's rated reach of the Rizon 4s (base to flange)
 
 
 @register_robot_class("FixedBaseRobot")

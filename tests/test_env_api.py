@@ -88,3 +88,83 @@ def test_gymnasium_make_gives_the_same_env_behind_the_gymnasium_api():
     assert truncated and not terminated
     assert obs["wrench_hist"].shape == (36, 6)
     env.close()
+
+
+def test_every_env_class_has_its_own_docstring():
+    from robosuite.environments.base import REGISTERED_ENVS
+
+    from robosuite_tasks import ContactRichEnv
+
+    classes = [c for c in REGISTERED_ENVS.values()
+               if issubclass(c, ContactRichEnv) and not c.__module__.startswith("tests")]
+    assert ContactRichEnv in classes and len(classes) >= 6  # the base scene and the five tasks at least
+    assert [c.__name__ for c in classes if not c.__dict__.get("__doc__")] == []
+
+
+# ------------------------------------------------------------------ Gymnasium
+@pytest.mark.parametrize("gym_id", ["phaforce_bench/ContactRich-v0", "phaforce_bench/Wiping-v0"])
+def test_gymnasium_check_env_passes(gym_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(gym_id, camera_size=32)  # the default image mode (three cameras), small frames
+    check_env(env.unwrapped)
+    env.close()
+
+
+def test_gymnasium_check_env_passes_in_state_mode_rendering_without_camera_observables():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("phaforce_bench/ContactRich-v0", obs_mode="state")
+    check_env(env.unwrapped)
+    env.close()
+    env = gym.make("phaforce_bench/ContactRich-v0", obs_mode="state", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (84, 84, 3) and frame.dtype == np.uint8 and frame.std() > 5
+    env.close()
+
+
+def test_every_sample_of_the_action_space_is_accepted_by_step():
+    env = gym.make("phaforce_bench/ContactRich-v0", obs_mode="state").unwrapped
+    space = env.action_space
+    assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    space.seed(0)
+    env.reset(seed=0)
+    for _ in range(20):
+        obs, _, terminated, truncated, _ = env.step(space.sample())
+        assert env.observation_space.contains(obs)
+        if terminated or truncated:
+            env.reset()
+    # Every corner of the position box, and the width range's ends in float32, pass the env's own checks.
+    box_low, box_high = space.low[:3].astype(np.float64), space.high[:3].astype(np.float64)
+    for corner in np.array(np.meshgrid(*zip(box_low, box_high))).T.reshape(-1, 3):
+        for width in (space.low[7], space.high[7]):
+            env.env.parse_action(np.concatenate((corner, [0.0, 0.0, 0.0, 1.0], [np.float64(width)])))
+    env.close()
+
+
+def test_the_wrapper_scales_a_non_zero_quaternion_to_unit_norm_and_refuses_zero():
+    env = gym.make("phaforce_bench/ContactRich-v0", obs_mode="state").unwrapped
+    obs, _ = env.reset(seed=0)
+    action = np.concatenate((obs["tcp_pose"], [0.05]))
+    unit = env.step(action)[0]
+    env.reset(seed=0)
+    scaled = action.copy()
+    scaled[3:7] *= 0.3  # far from unit norm: the env alone refuses it
+    with pytest.raises(ValueError, match="unit quaternion"):
+        env.env.parse_action(scaled)
+    np.testing.assert_allclose(env.step(scaled)[0]["tcp_pose"], unit["tcp_pose"], atol=1e-12)
+    scaled[3:7] = 0.0
+    with pytest.raises(ValueError, match=r"quaternion .* is zero"):
+        env.step(scaled)
+    env.close()
+
+
+def test_gymnasium_reset_takes_numpy_integer_seeds_and_refuses_negative_ones():
+    env = gym.make("phaforce_bench/ContactRich-v0", obs_mode="state").unwrapped
+    a, _ = env.reset(seed=np.int64(4))
+    b, _ = env.reset(seed=4)
+    np.testing.assert_array_equal(a["object_state"], b["object_state"])
+    with pytest.raises(ValueError, match=r"seed=-1"):
+        env.reset(seed=-1)
+    env.close()
