@@ -8,6 +8,7 @@ from recorded signals (`TaskSpec.labeller`).
 
 import numpy as np
 
+from phaforce_bench.constants import CONTROL_DT, GRIPPER_WIDTH_RANGE
 from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply
 
 
@@ -17,7 +18,7 @@ class TeleopNoise:
     Stationary std `pos_std` (m) and `rot_std` (rad), correlation time `tau` (s), sampled at f_c.
     """
 
-    def __init__(self, rng, pos_std=0.001, rot_std=np.deg2rad(0.5), tau=0.5, dt=1 / 24):
+    def __init__(self, rng, pos_std=0.001, rot_std=np.deg2rad(0.5), tau=0.5, dt=CONTROL_DT):
         self.rng = rng
         self.a = np.exp(-dt / tau)
         self.std = np.array([pos_std] * 3 + [rot_std] * 3)
@@ -63,7 +64,7 @@ class ScriptedExpert:
             n = self.noise.sample()
             pos = np.asarray(pos) + n[:3]
             quat = quat_multiply(quat, axis_angle_to_quat(n[3:]))
-        return np.concatenate((pos, quat, [float(np.clip(width, 0.0, 0.1))]))
+        return np.concatenate((pos, quat, [float(np.clip(width, *GRIPPER_WIDTH_RANGE))]))
 
     def _act(self, obs):
         raise NotImplementedError("subclasses implement _act(obs)")

@@ -172,6 +172,34 @@ def validate_quat(q, name: str = "quaternion", tol: float = 1e-2) -> np.ndarray:
     return arr / norm[..., None]
 
 
+# --------------------------------------------------------------------------- yaw (rotations about world z)
+
+
+def wrap_half_turn(angle) -> np.ndarray:
+    """The angle of a half-turn-symmetric object (a rectangular pin, a box) in [-pi/2, pi/2).  (...,) -> (...,)."""
+    return (_f64(angle) + np.pi / 2.0) % np.pi - np.pi / 2.0
+
+
+def yaw_to_quat(yaw) -> np.ndarray:
+    """Rotation by `yaw` about world +z, xyzw.  (...,) -> (..., 4)."""
+    half = _f64(yaw) / 2.0
+    zero = np.zeros_like(half)
+    return np.stack([zero, zero, np.sin(half), np.cos(half)], -1)
+
+
+def tcp_down_quat(yaw) -> np.ndarray:
+    """The TCP pointing straight down (the home orientation Rx(pi)) turned by `yaw` about world z:
+    Rz(yaw) Rx(pi), xyzw.  (...,) -> (..., 4)."""
+    half = _f64(yaw) / 2.0
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), np.sin(half), zero, zero], -1)
+
+
+def quat_xyzw_to_wxyz(q) -> np.ndarray:
+    """(x, y, z, w) -> (w, x, y, z), MuJoCo's order (model.body_quat, free-joint qpos).  (..., 4) -> (..., 4)."""
+    return _f64(q)[..., [3, 0, 1, 2]]
+
+
 # --------------------------------------------------------------------------- SO(3)
 
 

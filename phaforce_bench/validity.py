@@ -1,94 +1,44 @@
 """Benchmark validity figures: the expert solves every task, and force is necessary.
 
-`phaforce-bench validity --episodes 20 --seed 1000` runs, on seeds the tests do not use:
-- every task's scripted expert (success rate, 95 % Wilson interval, labeller/expert agreement);
-- plug-in tasks: a blind expert that inserts straight down at the perceived socket pose;
-- drawer: a stiff expert that pulls along the perceived axis without lateral compliance;
-- wipe-ood: the ID expert's nominal trajectory replayed open loop on the raised board, and the same
-  trajectory with the wiping teacher as the Fast corrector (phase-routed, contact-gated).
-Figures go to BENCHMARKS.md with the command, date and machine.
+`phaforce-bench validity --episodes 20 --seed 1000` runs, for every task (on seeds the tests do not
+use), its scripted expert (success rate, 95 % Wilson interval, labeller/expert agreement, metric
+means) and then the validity checks the task declares (`TaskSpec.validity_checks`: e.g. a blind
+plug-in expert, a stiff drawer pull, the wipe-ood replays of the ID demonstrations). The checks live
+with their tasks and are imported by reference; nothing here names a task. Figures go to
+BENCHMARKS.md with the command, date and machine.
 """
 
-import numpy as np
+from phaforce_bench.figures import expert_figures, rate_figures
+from phaforce_bench.refs import resolve
+from phaforce_bench.registry import get_task, task_names
 
-from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.registry import get_task
-from phaforce_bench.stats import format_rate, wilson_interval
-
-
-def _rate(successes, trials):
-    lo, hi = wilson_interval(successes, trials)
-    return {"successes": int(successes), "trials": int(trials), "rate": successes / trials, "wilson95": [lo, hi],
-            "text": format_rate(successes, trials)}
+DEFAULT_SEEDS = tuple(range(1000, 1020))  # `--episodes 20 --seed 1000`: seeds the tests do not use
 
 
-def expert_figures(spec, seeds, expert=None, env=None):
-    """Run `expert` (default: the task's) on `seeds`; success rate, agreement, metric means, failures."""
-    from dataclasses import replace
-
-    run_spec = spec if expert is None else replace(spec, expert=expert)
-    env = env or spec.make_env("state")
-    episodes = [rollout_expert(env, run_spec, s, record_images=False) for s in seeds]
-    out = _rate(sum(e.success for e in episodes), len(episodes))
-    out["label_agreement"] = float(np.mean([label_agreement(spec, e) for e in episodes]))
-    out["mean_length"] = float(np.mean([e.length for e in episodes]))
-    out["failures"] = {int(e.seed): e.termination_reason for e in episodes if not e.success}
-    if spec.episode_metrics:
-        per = [spec.episode_metrics(e.evaluations, spec.labeller(e.signals, e.geometry)[1]) for e in episodes]
-        out["metrics"] = {k: float(np.nanmean([p[k] for p in per])) for k in per[0]}
-    return out, episodes
+def with_rate(figure, trials):
+    """A check's figure with the success bookkeeping (counts, Wilson interval, text) added from its
+    success_rate over `trials` episodes, where the check has not given it."""
+    if "successes" not in figure:
+        figure.update(rate_figures(round(figure["success_rate"] * trials), trials))
+    return figure
 
 
-def _blind_insertion(spec, seeds):
-    from robosuite_tasks.experts.plug_in_expert import BlindInsertionExpert
-
-    out, _ = expert_figures(spec, seeds, expert=lambda env, rng: BlindInsertionExpert(env, rng))
-    return out
-
-
-def _stiff_drawer(spec, seeds):
-    from robosuite_tasks.experts.drawer_expert import DrawerExpert
-
-    out, episodes = expert_figures(spec, seeds, expert=lambda env, rng: DrawerExpert(env, rng, compliant=False))
-    per = [spec.episode_metrics(e.evaluations, e.expert_phase) for e in episodes]
-    out["jammed"] = int(sum(bool(p["jammed"]) for p in per))
-    return out
-
-
-def _ood_replays(spec, seeds):
-    from phaforce_bench.teacher_replay import shift_replay_figures
-
-    figs = shift_replay_figures(get_task("wipe-id"), spec, seeds)
-    n = len(seeds)
-    for fig in figs.values():
-        fig.update(_rate(round(fig["success_rate"] * n), n))
-    return figs
-
-
-# task name -> [(figure label, function(spec, seeds) -> dict)]
-EXTRA_CHECKS = {
-    "charger": [("blind insertion (no force feedback)", _blind_insertion)],
-    "usb": [("blind insertion (no force feedback)", _blind_insertion)],
-    "drawer": [("stiff pull (no lateral compliance)", _stiff_drawer)],
-    "wipe-ood": [("ID nominal replayed open loop / with the wiping teacher as Fast corrector", _ood_replays)],
-}
-
-
-def run_validity(tasks, seeds, log=print):
+def run_validity(tasks=None, seeds=DEFAULT_SEEDS, log=print):
+    """{task: {figure label: figure}} for `tasks` (default: every registered task): "expert", then the
+    figures of each declared ValidityCheck, in declaration order."""
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("run_validity needs at least one seed")
     results = {}
-    for name in tasks:
+    for name in tasks or task_names():
         spec = get_task(name)
         log(f"{name}: expert on {len(seeds)} seeds ...")
         expert, _ = expert_figures(spec, seeds)
         results[name] = {"expert": expert}
-        for label, check in EXTRA_CHECKS.get(name, []):
-            log(f"{name}: {label} ...")
-            fig = check(spec, seeds)
-            if "open_loop" in fig:  # one check, two figures
-                results[name]["ID nominal replayed open loop"] = fig["open_loop"]
-                results[name]["ID nominal + wiping teacher as Fast corrector"] = fig["teacher"]
-            else:
-                results[name][label] = fig
+        for check in spec.validity_checks:
+            log(f"{name}: {check.label} ...")
+            for label, figure in resolve(check.run)(spec, seeds).items():
+                results[name][label] = with_rate(figure, len(seeds))
     return results
 
 

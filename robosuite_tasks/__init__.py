@@ -13,8 +13,11 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 from robosuite_tasks import rizon4s  # noqa: E402,F401  (registers robot + gripper)
 from robosuite_tasks.contact_env import ContactRichEnv  # noqa: E402
 
-# The tasks: each module defines its environment(s) and registers its TaskSpec and Gymnasium id.
-from robosuite_tasks import drawer, plug_in, wiping  # noqa: E402,F401
+# The tasks' environments (importing a class registers it with robosuite). Their declarations
+# (robosuite_tasks/<task>/spec.py) are found through the entry points of setup.cfg.
+from robosuite_tasks.drawer import env as _drawer_env  # noqa: E402,F401
+from robosuite_tasks.plug_in import env as _plug_in_env  # noqa: E402,F401
+from robosuite_tasks.wiping import env as _wiping_env  # noqa: E402,F401
 from robosuite_tasks.gym_env import register_gym_envs  # noqa: E402
 
 register_gym_envs()  # every registered task (entry points included) under phaforce_bench/<gym_id>

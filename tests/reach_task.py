@@ -65,7 +65,7 @@ class TableReachExpert(ScriptedExpert):
 
 SPEC = register_task(TaskSpec(
     name="table-reach",
-    env="TableReach",
+    env="tests.reach_task:TableReach",
     phases=(Phase("reach"),),
     labeller=lambda signals, geometry: (np.zeros(len(signals["wrench"]), np.int64),) * 2,
     expert=lambda env, rng: TableReachExpert(env, rng, teleop_noise=False),

@@ -97,7 +97,7 @@ def test_a_killed_run_leaves_a_readable_file_of_whole_episodes_and_resumes(tmp_p
 
 
 def test_spawned_workers_produce_the_same_episodes(tmp_path):
-    run_collect(tmp_path / "a.hdf5", 2, workers=2)
+    run_collect(tmp_path / "a.hdf5", 2, workers=2, imports=["tests.tiny_task"])  # a run-time registration
     run_collect(tmp_path / "b.hdf5", 2, workers=1)
     with h5py.File(tmp_path / "a.hdf5") as a, h5py.File(tmp_path / "b.hdf5") as b:
         for k in ("demo_0", "demo_1"):
@@ -124,7 +124,7 @@ def test_the_recorded_wrench_reproduces_the_envs_wrench_history():
     spec = get_task(TASK)
     env = spec.make_env("state")
     obs = env.reset(seed=3)
-    expert = spec.expert(env, np.random.default_rng(0))
+    expert = spec.make_expert(env, np.random.default_rng(0))
     expert.reset(obs)
     wrenches, hists = [], []
     for _ in range(50):

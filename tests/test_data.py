@@ -78,7 +78,7 @@ def recorded(tmp_path_factory):
 
     class Recorder:  # the expert, keeping a copy of each observation it acts on
         def __init__(self):
-            self.expert = spec.expert(env, np.random.default_rng(1))
+            self.expert = spec.make_expert(env, np.random.default_rng(1))
 
         def __getattr__(self, name):
             return getattr(self.expert, name)

@@ -6,15 +6,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import robosuite_tasks.drawer as drawer
-from phaforce_bench.rollout import SIGNAL_KEYS, label_agreement, rollout_expert
 from phaforce_bench.registry import get_task
-from robosuite_tasks.drawer import DRAWER_SPEC, DETENT_TRAVEL, JAM_FRICTION, DrawerOpening, label_drawer
-from robosuite_tasks.experts.drawer_expert import DrawerExpert
+from phaforce_bench.rollout import SIGNAL_KEYS, label_agreement, rollout_expert
+from robosuite_tasks.drawer import constants
+from robosuite_tasks.drawer.constants import DETENT_TRAVEL, JAM_FRICTION
+from robosuite_tasks.drawer.env import DrawerOpening
+from robosuite_tasks.drawer.expert import DrawerExpert
+from robosuite_tasks.drawer.labels import label_drawer
+from robosuite_tasks.drawer.spec import DRAWER
 from tests.conftest import hold_action, make_env, run
 
 EXPERT_SEEDS = (500, 501, 502, 503)
-STIFF_SPEC = dataclasses.replace(DRAWER_SPEC, expert=lambda env, rng: DrawerExpert(env, rng, compliant=False))
+STIFF_SPEC = dataclasses.replace(DRAWER, expert=lambda env, rng: DrawerExpert(env, rng, compliant=False))
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +29,7 @@ def env():
 
 @pytest.fixture(scope="module")
 def expert_episodes(env):
-    return {s: rollout_expert(env, DRAWER_SPEC, s, record_images=False) for s in EXPERT_SEEDS}
+    return {s: rollout_expert(env, DRAWER, s, record_images=False) for s in EXPERT_SEEDS}
 
 
 def push(env, force_world, steps):
@@ -46,26 +49,34 @@ def lateral_dir(env):
 
 # ------------------------------------------------------------ declaration
 def test_phase_table_and_masks_equal_the_papers_table():
-    assert DRAWER_SPEC.phase_names == ("pick", "unlock", "pull", "done")
-    np.testing.assert_array_equal(DRAWER_SPEC.subspace_masks(), [
+    assert DRAWER.phase_names == ("pick", "unlock", "pull", "done")
+    np.testing.assert_array_equal(DRAWER.subspace_masks(), [
         [0, 0, 0, 0, 0, 0],  # pick: no Fast correction
         [1, 1, 0, 0, 0, 0],  # unlock: x, y
         [1, 1, 0, 1, 1, 0],  # pull: x, y, roll, pitch
         [0, 0, 0, 0, 0, 0],  # done
     ])
-    assert get_task("drawer") is DRAWER_SPEC
-    assert DRAWER_SPEC.env_name == "DrawerOpening" and DRAWER_SPEC.gym_id == "DrawerOpening-v0"
+    assert get_task("drawer") is DRAWER
+    assert DRAWER.env_name == "DrawerOpening" and DRAWER.gym_id == "DrawerOpening-v0"
 
 
 def test_pull_teacher_is_zero_along_the_pull_z_and_the_twist_yaw():
     wrench = np.array([3.0, -2.0, 12.0, 0.4, -0.3, 0.2])
-    targets = DRAWER_SPEC.teacher_targets(wrench)
+    targets = DRAWER.teacher_targets(wrench)
     pull, unlock = targets[2], targets[1]
     assert pull[2] == 0.0 and pull[5] == 0.0
     assert np.all(unlock[2:] == 0.0)
     # On the active channels the teacher yields along the external wrench: it relieves the load.
     assert np.all(np.sign(pull[[0, 1, 3, 4]]) == np.sign(wrench[[0, 1, 3, 4]]))
     assert np.all(targets[[0, 3]] == 0.0)
+
+
+def test_the_experts_compliance_is_the_declared_teacher_of_its_phase():
+    expert = DrawerExpert(None, np.random.default_rng(0))
+    for wrench in np.random.default_rng(1).normal(0.0, 5.0, (8, 6)):
+        for phase in ("unlock", "pull"):
+            np.testing.assert_array_equal(expert.teachers[phase](wrench),
+                                          DRAWER.phases[DRAWER.phase_index(phase)].teacher(wrench))
 
 
 def test_the_gym_id_builds_the_state_observation_without_hidden_quantities():
@@ -105,7 +116,7 @@ def test_a_lateral_load_raises_the_friction_and_a_large_one_jams_the_drawer(env)
     push(env, 3.0 * side, 12)  # below the jam force: binding friction only
     ev = env.evaluate()
     assert not ev["jammed"] and ev["lateral_force"] == pytest.approx(3.0, abs=0.1)
-    assert ev["drawer_friction"] == pytest.approx(env.breakaway_force + drawer.BINDING_COEFF * 3.0, abs=0.1)
+    assert ev["drawer_friction"] == pytest.approx(env.breakaway_force + constants.BINDING_COEFF * 3.0, abs=0.1)
     # Off-axis pull: 10 N sideways with an axial pull well above the breakaway force.
     push(env, 10.0 * side + (env.breakaway_force + 8.0) * u, 24)
     ev = env.evaluate()
@@ -120,8 +131,8 @@ def test_a_lateral_load_raises_the_friction_and_a_large_one_jams_the_drawer(env)
 def test_success_is_false_below_the_documented_opening(env):
     env.reset(seed=0)
     d = env.sim.data
-    for opening, expected in ((0.0, False), (drawer.SUCCESS_OPENING - 0.002, False),
-                              (drawer.SUCCESS_OPENING + 0.002, True)):
+    for opening, expected in ((0.0, False), (constants.SUCCESS_OPENING - 0.002, False),
+                              (constants.SUCCESS_OPENING + 0.002, True)):
         d.qpos[env.drawer_qpos_adr] = opening
         env.sim.forward()
         ev = env.evaluate()
@@ -148,10 +159,10 @@ def test_perceived_state_is_the_true_pose_with_one_fixed_error_per_episode(env):
 # ----------------------------------------------------------------- expert
 def test_the_compliant_expert_opens_the_drawer_without_jamming(expert_episodes):
     for seed, ep in expert_episodes.items():
-        metrics = DRAWER_SPEC.episode_metrics(ep.evaluations, ep.expert_phase)
+        metrics = DRAWER.episode_metrics(ep.evaluations, ep.expert_phase)
         assert ep.success, seed
         assert ep.termination_reason == "expert_done", seed
-        assert metrics["jammed"] == 0.0 and metrics["final_opening"] >= drawer.SUCCESS_OPENING, seed
+        assert metrics["jammed"] == 0.0 and metrics["final_opening"] >= constants.SUCCESS_OPENING, seed
         assert set(np.unique(ep.expert_phase)) == {0, 1, 2, 3} and np.all(np.diff(ep.expert_phase) >= 0), seed
 
 
@@ -177,7 +188,7 @@ def test_the_labeller_recovers_the_experts_phases_from_recorded_signals(expert_e
     contact, phase = label_drawer(signals, ep.geometry)
     assert contact.shape == phase.shape == (ep.length,)
     assert np.all(np.diff(phase) >= 0) and phase[0] == 0 and phase[-1] == 3
-    assert label_agreement(DRAWER_SPEC, ep) >= 0.9
+    assert label_agreement(DRAWER, ep) >= 0.9
     holding = (phase == 1) | (phase == 2)
     assert contact[holding].mean() > 0.9  # holding the handle against the detent / friction
     assert contact[:20].sum() == 0  # free space at the start
@@ -197,9 +208,9 @@ def test_the_labeller_keeps_pick_until_the_gripper_closes_on_the_handle(expert_e
 
 def test_episode_metrics_name_the_declared_quantities(expert_episodes):
     ep = expert_episodes[EXPERT_SEEDS[0]]
-    metrics = DRAWER_SPEC.episode_metrics(ep.evaluations, ep.expert_phase)
-    assert tuple(metrics) == DRAWER_SPEC.metrics
-    assert 0.0 < metrics["pull_lateral_force"] <= metrics["max_pull_lateral_force"] < drawer.JAM_FORCE
+    metrics = DRAWER.episode_metrics(ep.evaluations, ep.expert_phase)
+    assert tuple(metrics) == DRAWER.metrics
+    assert 0.0 < metrics["pull_lateral_force"] <= metrics["max_pull_lateral_force"] < constants.JAM_FORCE
 
 
 # ----------------------------------------------------------------- inputs

@@ -371,3 +371,22 @@ def test_all_outputs_are_float64():
     assert g.quat_to_mat(q32).dtype == np.float64
     assert g.so3_exp(np.zeros(3, np.float32)).dtype == np.float64
     assert g.action8_to_action10(np.zeros(8, np.float32) + np.r_[0, 0, 0, 0, 0, 0, 1, 0]).dtype == np.float64
+
+
+# --------------------------------------------------------------------------- yaw helpers
+def test_yaw_quaternions_are_rotations_about_world_z_and_the_downward_tcp_turned_by_yaw():
+    yaw = np.array([-3.0, -0.4, 0.0, 0.7, 2.5])
+    np.testing.assert_allclose(g.yaw_to_quat(yaw), g.axis_angle_to_quat(np.outer(yaw, [0.0, 0.0, 1.0])), atol=1e-15)
+    home = np.array([1.0, 0.0, 0.0, 0.0])  # Rx(pi): TCP z pointing down
+    for y in yaw:  # Rz(yaw) Rx(pi), exactly as the product computes it
+        np.testing.assert_array_equal(g.tcp_down_quat(y), g.quat_multiply(g.yaw_to_quat(y), home))
+    np.testing.assert_array_equal(g.quat_to_mat(g.tcp_down_quat(0.3))[:, 2], g.quat_to_mat(home)[:, 2])
+    np.testing.assert_array_equal(g.quat_xyzw_to_wxyz([0.1, 0.2, 0.3, 0.4]), [0.4, 0.1, 0.2, 0.3])
+
+
+def test_a_half_turn_symmetric_angle_wraps_to_minus_half_pi_up_to_half_pi():
+    angles = np.linspace(-7.0, 7.0, 101)
+    wrapped = g.wrap_half_turn(angles)
+    assert np.all((-np.pi / 2 <= wrapped) & (wrapped < np.pi / 2))
+    np.testing.assert_allclose(np.cos(2 * wrapped), np.cos(2 * angles), atol=1e-12)  # the same up to a half turn
+    assert g.wrap_half_turn(np.pi / 2) == pytest.approx(-np.pi / 2)

@@ -6,17 +6,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import robosuite_tasks.plug_in as plug_in
 from phaforce_bench.fast import ResidualIntegrator
-from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat
-from phaforce_bench.rollout import label_agreement, rollout_expert
+from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat, tcp_down_quat, yaw_to_quat
 from phaforce_bench.registry import get_task
+from phaforce_bench.rollout import label_agreement, rollout_expert
 from phaforce_bench.spec import ALPHA
-from robosuite_tasks.experts.plug_in_expert import BlindInsertionExpert, PlugInExpert
-from robosuite_tasks.plug_in import CHARGER_SPEC, USB_SPEC, ChargerPlugIn, USBPlugIn, tcp_quat_for_yaw, yaw_quat
+from robosuite_tasks.plug_in import constants
+from robosuite_tasks.plug_in.env import ChargerPlugIn, USBPlugIn
+from robosuite_tasks.plug_in.expert import BlindInsertionExpert, PlugInExpert
+from robosuite_tasks.plug_in.spec import CHARGER, USB
 from tests.conftest import hold_action, make_env, run
 
-SPECS = {"charger": CHARGER_SPEC, "usb": USB_SPEC}
+SPECS = {"charger": CHARGER, "usb": USB}
 
 
 @pytest.fixture(scope="module")
@@ -43,8 +44,8 @@ def drive_tip_to(env, offset, steps=48, settle=0, quat=None):
     """Drive the arm's target so the pin tip ends at `offset` (socket frame, from the entrance centre,
     z up) over `steps` control steps, then hold that target for `settle` more."""
     g = env.task_geometry()
-    s_rot = quat_to_mat(yaw_quat(g["socket_yaw"]))
-    quat = tcp_quat_for_yaw(g["socket_yaw"]) if quat is None else quat
+    s_rot = quat_to_mat(yaw_to_quat(g["socket_yaw"]))
+    quat = tcp_down_quat(g["socket_yaw"]) if quat is None else quat
     tip = np.asarray(g["socket_entrance"]) + s_rot @ np.asarray(offset)
     goal = tip - quat_to_mat(quat) @ np.asarray(g["pin_tip_tcp"])
     start = env.tcp_pose()[0]
@@ -60,9 +61,9 @@ def place_plug(env, depth, tilt_deg=0.0):
     """Put the plug (kinematically) with its pin tip `depth` below the entrance, tilted about the socket's y axis."""
     g = env.task_geometry()
     tilt = axis_angle_to_quat(np.array((0.0, np.deg2rad(tilt_deg), 0.0)))
-    quat = quat_multiply(tcp_quat_for_yaw(g["socket_yaw"]), tilt)
+    quat = quat_multiply(tcp_down_quat(g["socket_yaw"]), tilt)
     rot = quat_to_mat(quat)
-    tip_body = np.array((0.0, 0.0, plug_in.PLUG_BODY_BOTTOM_Z + env.pin_length))
+    tip_body = np.array((0.0, 0.0, constants.PLUG_BODY_BOTTOM_Z + env.pin_length))
     pos = np.asarray(g["socket_entrance"]) - np.array((0.0, 0.0, depth)) - rot @ tip_body
     d = env.sim.data
     d.qpos[env.plug_qpos_adr:env.plug_qpos_adr + 7] = np.concatenate((pos, quat[[3, 0, 1, 2]]))
@@ -81,8 +82,8 @@ def test_phases_and_corrective_subspaces_are_the_papers_table():
             [0, 0, 1, 0, 0, 1],  # insert: z, yaw
             [0, 0, 0, 0, 0, 0],  # done
         ])
-    assert get_task("charger") is CHARGER_SPEC and get_task("usb") is USB_SPEC
-    assert (CHARGER_SPEC.env_name, USB_SPEC.env_name) == ("ChargerPlugIn", "USBPlugIn")
+    assert get_task("charger") is CHARGER and get_task("usb") is USB
+    assert (CHARGER.env_name, USB.env_name) == ("ChargerPlugIn", "USBPlugIn")
     for gym_id in ("ChargerPlugIn-v0", "USBPlugIn-v0"):
         assert f"phaforce_bench/{gym_id}" in gym.registry
 
@@ -97,13 +98,13 @@ def test_the_usb_fit_is_tighter_than_the_chargers(envs):
 
 def test_search_teacher_follows_the_lateral_push_and_yaw_torque_and_forbids_z_roll_pitch():
     wrench = np.array([2.0, -1.0, -5.0, 0.1, 0.2, 0.03])
-    search = CHARGER_SPEC.phases[CHARGER_SPEC.phase_index("search")].teacher
+    search = CHARGER.phases[CHARGER.phase_index("search")].teacher
     np.testing.assert_allclose(search(wrench), ALPHA * np.array([2.0, -1.0, 0.0, 0.0, 0.0, 0.03]))
-    insert = CHARGER_SPEC.phases[CHARGER_SPEC.phase_index("insert")].teacher
+    insert = CHARGER.phases[CHARGER.phase_index("insert")].teacher
     light, hard = insert(np.array([0, 0, -2.0, 0.1, 0.1, 0.05])), insert(np.array([0, 0, -14.0, 0, 0, 0]))
     assert light[2] > 0 > hard[2]  # too light: push deeper (+z_TCP); too hard: back off
     assert light[5] > 0 and light[0] == light[1] == light[3] == light[4] == 0.0
-    assert insert(np.array([0, 0, plug_in.INSERT_FZ_TARGET, 0, 0, 0]))[2] == 0.0
+    assert insert(np.array([0, 0, constants.INSERT_FZ_TARGET, 0, 0, 0]))[2] == 0.0
 
 
 # --------------------------------------------------------------------- physics
@@ -114,7 +115,7 @@ def test_the_plug_starts_grasped_with_its_weight_compensated(envs):
     obs = run(env, hold_action(env), 24)
     assert np.linalg.norm(obs["wrench"][:3]) < 0.5  # payload declared: free space reads ~0
     assert np.linalg.norm(env.plug_pose()[0] - env.tcp_pose()[0] - rel0) < 2e-4  # it does not slide
-    assert obs["gripper_width"][0] == pytest.approx(2 * plug_in.PLUG_BODY_HALF[1], abs=1e-3)
+    assert obs["gripper_width"][0] == pytest.approx(2 * constants.PLUG_BODY_HALF[1], abs=1e-3)
 
 
 def test_a_plug_held_half_way_in_the_socket_is_not_a_success(envs):
@@ -145,13 +146,13 @@ def test_the_search_teacher_relieves_a_lateral_load_against_the_hole_wall(envs):
     env.reset(seed=6)
     drive_tip_to(env, (0.0, 0.0, 0.004))
     drive_tip_to(env, (0.0, 0.0, -0.004), steps=24, settle=6)
-    s_x = quat_to_mat(yaw_quat(env.task_geometry()["socket_yaw"]))[:, 0]
+    s_x = quat_to_mat(yaw_to_quat(env.task_geometry()["socket_yaw"]))[:, 0]
     pos, quat = env.tcp_pose()
     slow = np.concatenate((pos + 0.003 * s_x, quat, [0.0]))  # the slow plan presses 3 mm into the +x wall
     obs = run(env, slow, 24)
     f0 = obs["wrench"].copy()  # the wall's push back, TCP frame
     assert np.linalg.norm(f0[:2]) > 1.5
-    teacher = CHARGER_SPEC.phases[CHARGER_SPEC.phase_index("search")].teacher
+    teacher = CHARGER.phases[CHARGER.phase_index("search")].teacher
     fast = ResidualIntegrator()
     first_move = None
     for _ in range(72):
@@ -199,13 +200,13 @@ def test_a_missed_search_retreats_re_centres_and_retries(envs):
         spiral_max_radius = 0.002
 
     ep = episode(envs, "usb", 501, expert=ShortSpiral)
-    names = [USB_SPEC.phase_names[k] for k in ep.expert_phase]
+    names = [USB.phase_names[k] for k in ep.expert_phase]
     assert "recovery" in names and ep.success
     first = names.index("recovery")
     assert "search" in names[first:]  # touched down again and searched on
-    assert label_agreement(USB_SPEC, ep) >= 0.85
-    _, phase = USB_SPEC.labeller(ep.signals, ep.geometry)
-    assert USB_SPEC.phase_index("recovery") in phase
+    assert label_agreement(USB, ep) >= 0.85
+    _, phase = USB.labeller(ep.signals, ep.geometry)
+    assert USB.phase_index("recovery") in phase
 
 
 def test_blind_insertion_without_force_feedback_mostly_fails(envs):
@@ -233,9 +234,9 @@ def test_the_labeller_agrees_with_the_expert_from_recorded_signals_only(envs, ta
 
 def test_episode_metrics_summarise_the_insertion(envs):
     ep = episode(envs, "charger", 500)
-    _, phase = CHARGER_SPEC.labeller(ep.signals, ep.geometry)
-    m = CHARGER_SPEC.episode_metrics(ep.evaluations, phase)
-    assert set(m) == set(CHARGER_SPEC.metrics)
+    _, phase = CHARGER.labeller(ep.signals, ep.geometry)
+    m = CHARGER.episode_metrics(ep.evaluations, phase)
+    assert set(m) == set(CHARGER.metrics)
     assert m["success"] == 1.0 and m["depth_error_mm"] < 1.0 and m["recoveries"] == 0.0
 
 

@@ -161,3 +161,89 @@ def test_the_task_table_in_the_docs_is_generated_from_the_declarations():
     table = format_task_table(["usb", "wipe-ood"])
     assert "| usb | `USBPlugIn` | approach, search, recovery, insert, done | search: x y yaw" in table
     assert "wiping: z (track F_z* = -12 N)" in table
+
+
+# ------------------------------------------------------------------ task packages
+TASK_PACKAGES = {"plug_in": ("charger", "usb"), "drawer": ("drawer",), "wiping": ("wipe-id", "wipe-ood")}
+NUMPY_ONLY = ("constants", "labels", "metrics")  # what labelling, metrics and teachers read: no simulator
+
+
+def _imports(path):
+    """The absolute names of the modules `path` imports (`from a.b import c` counts a.b and a.b.c)."""
+    import ast
+
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f"{path}: relative import"
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def _package_modules(package):
+    from pathlib import Path
+
+    import robosuite_tasks
+
+    root = Path(robosuite_tasks.__file__).parent / package
+    return {p.stem: _imports(p) for p in sorted(root.glob("*.py"))}
+
+
+@pytest.mark.parametrize("package", sorted(TASK_PACKAGES))
+def test_only_the_declaration_imports_the_task_package_and_no_module_imports_its_importer(package):
+    """spec.py imports the numpy-only modules; env, expert and validity checks are named by reference;
+    nothing imports spec; the package's import graph has no cycle; __init__ imports nothing."""
+    modules = _package_modules(package)
+    assert {"constants", "env", "expert", "labels", "metrics", "spec"} <= set(modules)
+    prefix = f"robosuite_tasks.{package}."
+    own = {name: {m[len(prefix):].split(".")[0] for m in imported if m.startswith(prefix)} & set(modules)
+           for name, imported in modules.items()}
+    assert own["spec"] <= set(NUMPY_ONLY), own["spec"]  # env, expert, validity: by "module:attr" reference
+    assert not any("spec" in deps for name, deps in own.items() if name != "spec"), own
+    assert own["expert"] <= {"constants", "grasp"}, own["expert"]  # what the expert is told, never the env
+    assert not own["__init__"] and not any(m.startswith("robosuite") for m in modules["__init__"])
+
+    def reaches(start, target, seen=()):
+        return any(dep == target or (dep not in seen and reaches(dep, target, seen + (dep,))) for dep in own[start])
+
+    assert not [name for name in own if reaches(name, name)], own  # no module imports (via others) its importer
+    for name in NUMPY_ONLY:
+        simulator = {m for m in modules[name] if m.split(".")[0] in ("robosuite", "mujoco")
+                     or m.startswith("robosuite_tasks.contact_env")}
+        assert not simulator, (name, simulator)
+
+
+@pytest.mark.parametrize("package", sorted(TASK_PACKAGES))
+def test_each_declaration_names_the_packages_phases_env_expert_and_checks_by_reference(package):
+    import importlib
+
+    from phaforce_bench.refs import resolve
+    from phaforce_bench.registry import TASKS
+
+    constants = importlib.import_module(f"robosuite_tasks.{package}.constants")
+    for task in TASK_PACKAGES[package]:
+        spec = get_task(task)
+        assert TASKS.reference(task).startswith(f"robosuite_tasks.{package}.spec:")  # an entry point of setup.cfg
+        assert spec.phase_names == constants.PHASES  # the labeller's phase indices are the declaration's
+        assert spec.env.startswith(f"robosuite_tasks.{package}.env:") and isinstance(resolve(spec.env), type)
+        assert spec.expert.startswith(f"robosuite_tasks.{package}.expert:") and callable(resolve(spec.expert))
+        for check in spec.validity_checks:
+            assert check.run.startswith(f"robosuite_tasks.{package}.validity:") and callable(resolve(check.run))
+    assert get_task("wipe-ood").train_task == "wipe-id" and get_task("wipe-ood").demo_task == "wipe-id"
+    assert get_task("wipe-id").demo_task == "wipe-id"
+
+
+def test_the_validity_run_is_generic_over_the_declared_checks():
+    """validity.py names no task and imports no task package: each task's figures beyond the expert come
+    from its own ValidityChecks (phaforce_bench/validity.py; the layering is tests/test_architecture.py's)."""
+    from pathlib import Path
+
+    import phaforce_bench.validity as validity
+
+    path = Path(validity.__file__)
+    assert not [m for m in _imports(path) if m.split(".")[0] == "robosuite_tasks"]
+    source = path.read_text()
+    assert not [t for packages in TASK_PACKAGES.values() for t in packages if f'"{t}"' in source]

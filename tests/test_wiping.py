@@ -5,19 +5,15 @@ import numpy as np
 import pytest
 import robosuite
 
-import robosuite_tasks.wiping as wiping
-from phaforce_bench.rollout import label_agreement, rollout_expert
+from phaforce_bench.geometry import quat_xyzw_to_wxyz, yaw_to_quat
 from phaforce_bench.registry import get_task
+from phaforce_bench.rollout import label_agreement, rollout_expert
 from phaforce_bench.teacher_replay import contact_prob_from_wrench, replay_open_loop, replay_with_teacher
-from robosuite_tasks.wiping import (
-    MARKER_RGBA,
-    OOD_BOARD_RAISE,
-    SPONGE_HALF_SIZE,
-    WIPE_ID,
-    WIPE_OOD,
-    label_wiping,
-    wiping_episode_metrics,
-)
+from robosuite_tasks.wiping.constants import MARKER_RGBA, OOD_BOARD_RAISE, SPONGE_HALF_SIZE
+from robosuite_tasks.wiping.env import sliding_friction
+from robosuite_tasks.wiping.labels import label_wiping
+from robosuite_tasks.wiping.metrics import wiping_metrics, wiping_score
+from robosuite_tasks.wiping.spec import WIPE_ID, WIPE_OOD
 from tests.conftest import hold_action, run
 
 SEED = 500
@@ -56,7 +52,7 @@ def schedule(demo):
 
 def own_metrics(episode):
     """The wiping table entries of an episode, over the phases labelled from its own signals."""
-    return wiping_episode_metrics(episode.evaluations, label_wiping(episode.signals, episode.geometry)[1])
+    return wiping_metrics(episode.evaluations, label_wiping(episode.signals, episode.geometry)[1])
 
 
 # ------------------------------------------------------------------ declaration
@@ -71,6 +67,7 @@ def test_phases_and_corrective_subspaces_are_the_papers_table():
     assert (WIPE_ID.env_name, WIPE_ID.gym_id) == ("Wiping", "Wiping-v0")
     assert (WIPE_OOD.env_name, WIPE_OOD.gym_id, WIPE_OOD.env_kwargs) == ("WipingOOD", "WipingOOD-v0", {"board_raise": 0.03})
     assert get_task("wipe-id") is WIPE_ID and get_task("wipe-ood") is WIPE_OOD
+    assert WIPE_OOD.train_task == "wipe-id"  # the paper's protocol: trained on the ID demonstrations
 
 
 def test_the_wiping_teacher_relieves_over_pressure_along_z_only():
@@ -145,7 +142,7 @@ def _press_sponge_on_board(env, extra_force):
     g = env.task_geometry()
     yaw = g["board_yaw"]
     pos = np.array([g["board_pos"][0], g["board_pos"][1], g["board_pos"][2] + SPONGE_HALF_SIZE[2]])
-    env.sim.data.set_joint_qpos(env.sponge.joints[0], np.concatenate((pos, wiping.yaw_quat_wxyz(yaw))))
+    env.sim.data.set_joint_qpos(env.sponge.joints[0], np.concatenate((pos, quat_xyzw_to_wxyz(yaw_to_quat(yaw)))))
     env.sim.forward()
     hold = hold_action(env, 0.08)  # the arm stays high above
     run(env, hold, 12)
@@ -210,13 +207,13 @@ def test_success_needs_half_the_cells_erased_the_sponge_held_and_lifted_off(id_e
 
 
 def test_over_pressing_raises_the_sponge_board_friction():
-    assert [wiping.sliding_friction(f) for f in (0.0, 18.0, 25.0)] == [0.4, 0.4, 0.4]
-    assert wiping.sliding_friction(32.5) == pytest.approx(1.0)
-    assert wiping.sliding_friction(40.0) == wiping.sliding_friction(60.0) == pytest.approx(1.6)
+    assert [sliding_friction(f) for f in (0.0, 18.0, 25.0)] == [0.4, 0.4, 0.4]
+    assert sliding_friction(32.5) == pytest.approx(1.0)
+    assert sliding_friction(40.0) == sliding_friction(60.0) == pytest.approx(1.6)
 
 
 def test_wiping_score_thresholds():
-    assert [wiping.wiping_score(f) for f in (0.0, 0.49, 0.5, 0.94, 0.95, 1.0)] == [0, 0, 0.5, 0.5, 1, 1]
+    assert [wiping_score(f) for f in (0.0, 0.49, 0.5, 0.94, 0.95, 1.0)] == [0, 0, 0.5, 0.5, 1, 1]
 
 
 def test_episode_metrics_on_a_synthetic_sequence_give_the_hand_computed_ratios():
@@ -224,15 +221,15 @@ def test_episode_metrics_on_a_synthetic_sequence_give_the_hand_computed_ratios()
     phases = [0, 1, 2, 2, 2, 2, 2, 2, 2, 3]  # 7 wiping steps: 1, 10, 20, 30, 2, 26, 12
     evaluations = [dict(normal_force=f, wiping_score=0.5) for f in forces]
     evaluations[-1]["wiping_score"] = 1.0
-    m = wiping_episode_metrics(evaluations, phases)
+    m = wiping_metrics(evaluations, phases)
     assert m["wiping_score"] == 1.0
     assert m["mean_normal_force"] == pytest.approx(101.0 / 7)
     assert m["over_pressure_ratio"] == pytest.approx(2 / 7)  # 30, 26 > 25 N
     assert m["under_pressure_ratio"] == pytest.approx(2 / 7)  # 1, 2 < 2.5 N
-    none = wiping_episode_metrics(evaluations[:2], [0, 1])
+    none = wiping_metrics(evaluations[:2], [0, 1])
     assert np.isnan(none["mean_normal_force"]) and none["wiping_score"] == 0.5
     with pytest.raises(ValueError, match="phase labels"):
-        wiping_episode_metrics(evaluations, phases[:-1])
+        wiping_metrics(evaluations, phases[:-1])
 
 
 # ------------------------------------------------------------------ expert and labeller

@@ -1,6 +1,8 @@
 """A tiny sixth task, as docs/adding_a_task.md builds it: press the closed gripper onto the table.
 
-One environment class, one declaration, one expert, one labeller - the whole recipe for a task.
+One environment class, one declaration, one expert, one labeller - the whole recipe for a task, here
+in one module for the tests. It registers at run time (register_task), as a notebook would; a task
+package declares an entry point instead (robosuite_tasks/<task>/spec.py, setup.cfg).
 """
 
 from collections import OrderedDict
@@ -18,6 +20,7 @@ PRESS_HOLD_STEPS = 12  # control steps within tolerance for success (0.5 s)
 START_HEIGHT = 0.09  # m, TCP above the table at reset
 FINGERTIP_BELOW_TCP = 0.006
 CONTACT_THRESHOLD = 2.0  # N, labeller
+PHASES = ("approach", "press", "done")  # the phase label is an index into this tuple
 
 
 class TablePress(ContactRichEnv):
@@ -88,20 +91,20 @@ def label_table_press(signals, geometry):
     """contact: F_n above 2 N; phase: approach before the first contact, press in contact, done after."""
     contact = (-signals["wrench"][:, 2] > CONTACT_THRESHOLD).astype(np.int64)
     first = np.argmax(contact) if contact.any() else len(contact)
-    phase = np.zeros(len(contact), dtype=np.int64)
-    phase[first:] = 1
+    phase = np.full(len(contact), PHASES.index("approach"), dtype=np.int64)
+    phase[first:] = PHASES.index("press")
     after = np.nonzero(contact)[0]
     if len(after):
-        phase[after[-1] + 1:] = 2
+        phase[after[-1] + 1:] = PHASES.index("done")
     return contact, phase
 
 
 SPEC = register_task(TaskSpec(
     name="table-press",
-    env="TablePress",
+    env="tests.tiny_task:TablePress",
     phases=(Phase("approach"), Phase("press", ("z",), force_tracking_teacher(-PRESS_FORCE)), Phase("done")),
     labeller=label_table_press,
-    expert=lambda env, rng: TablePressExpert(env, rng),
+    expert="tests.tiny_task:TablePressExpert",
     horizon=240,
     gym_id="TablePress-v0",
     description="press the gripper onto the table with 10 N",

@@ -8,11 +8,11 @@ quantity). Phases: pick, approach, wiping, done.
 
 import numpy as np
 
+from phaforce_bench.constants import CONTROL_FREQ
 from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.geometry import quat_multiply
-from robosuite_tasks.wiping import MARKER_REGION_HALF_SIZE, SPONGE_HALF_SIZE
+from phaforce_bench.geometry import tcp_down_quat
+from robosuite_tasks.wiping.constants import LIFT_HEIGHT, MARKER_REGION_HALF_SIZE, SPONGE_HALF_SIZE
 
-HOME_QUAT = np.array([1.0, 0.0, 0.0, 0.0])  # TCP z pointing down, x along world x
 OPEN_WIDTH = 0.08  # m: 15 mm clearance each side of the 5 cm sponge
 CLOSED_WIDTH = 0.0  # commanding fully closed squeezes the sponge with the gripper's full force
 GRASP_ABOVE_CENTER = 0.009  # m: the pads hold the sponge's top half; ~18 mm of sponge below the fingertips
@@ -20,7 +20,6 @@ PROTRUSION = SPONGE_HALF_SIZE[2] + GRASP_ABOVE_CENTER  # sponge bottom below the
 HOVER = 0.10  # m above the sponge's resting centre before descending on it
 TRANSIT_CLEARANCE = 0.05  # m between the sponge's bottom and the board when moving over it
 PROBE_START = 0.01  # m above the expected contact: the slow probing descent starts here
-LIFT_HEIGHT = 0.03  # m above the resting centre: the sponge counts as lifted, the approach begins
 
 TRANSIT_SPEED = 0.15  # m/s
 DESCENT_SPEED = 0.05  # m/s
@@ -41,11 +40,6 @@ PRESS_STEPS = 12  # 0.5 s to build up the wiping force before the first stroke
 # Zig-zag in the board frame: three lanes along board y, 5 cm apart; each lane's 8 cm swath overlaps the next.
 LANES_X = (-0.05, 0.0, 0.05)
 STROKE_Y = MARKER_REGION_HALF_SIZE[1] - 0.015  # sponge centre travel +-4.5 cm covers the 12 cm region
-
-
-def yaw_quat(yaw):
-    """TCP orientation (xyzw): pointing down, turned by `yaw` about world z."""
-    return quat_multiply(np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]), HOME_QUAT)
 
 
 def _angle(cos_sin):
@@ -86,13 +80,13 @@ class WipingExpert(ScriptedExpert):
         """Advance the commanded position toward `goal` at `speed`; True once commanded and reached."""
         step = np.asarray(goal, dtype=np.float64) - self.cmd
         dist = np.linalg.norm(step)
-        max_step = speed / 24.0
+        max_step = speed / CONTROL_FREQ
         self.cmd = self.cmd + (step if dist <= max_step else step * max_step / dist)
         return dist <= max_step
 
     def _turn(self, goal_yaw):
         err = (goal_yaw - self.yaw + np.pi) % (2 * np.pi) - np.pi
-        self.yaw += float(np.clip(err, -YAW_RATE / 24.0, YAW_RATE / 24.0))
+        self.yaw += float(np.clip(err, -YAW_RATE / CONTROL_FREQ, YAW_RATE / CONTROL_FREQ))
         return abs(err) < 1e-3
 
     def _reached(self, obs, goal):
@@ -145,7 +139,7 @@ class WipingExpert(ScriptedExpert):
             if -obs["wrench"][2] > CONTACT_FORCE:
                 self.phase, self.stage, self.count = "wiping", "press", 0
             else:
-                self.cmd[2] -= PROBE_SPEED / 24.0
+                self.cmd[2] -= PROBE_SPEED / CONTROL_FREQ
         elif stage == "press":
             self._regulate_force(obs)
             self.count += 1
@@ -159,7 +153,7 @@ class WipingExpert(ScriptedExpert):
                 if self.target == len(self.waypoints):
                     self.stage = "release"
         elif stage == "release":
-            self.cmd[2] += RELEASE_SPEED / 24.0
+            self.cmd[2] += RELEASE_SPEED / CONTROL_FREQ
             if -obs["wrench"][2] < RELEASE_FORCE:
                 self.phase, self.stage, self.count = "done", "retreat", 0
         elif stage == "retreat":
@@ -167,4 +161,4 @@ class WipingExpert(ScriptedExpert):
             self.count += 1
             if self.count >= DONE_STEPS:
                 self.done = True
-        return self.cmd.copy(), yaw_quat(self.yaw), self.width
+        return self.cmd.copy(), tcp_down_quat(self.yaw), self.width

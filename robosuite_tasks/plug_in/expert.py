@@ -14,11 +14,18 @@ without force feedback: it shows how far perception alone gets (the tests requir
 
 import numpy as np
 
+from phaforce_bench.constants import CONTROL_DT
 from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_slerp, quat_to_mat
-from robosuite_tasks.plug_in import ENTRY_DEPTH, tcp_quat_for_yaw, wrap_half_turn
+from phaforce_bench.geometry import (
+    axis_angle_to_quat,
+    quat_multiply,
+    quat_slerp,
+    quat_to_mat,
+    tcp_down_quat,
+    wrap_half_turn,
+)
+from robosuite_tasks.plug_in.constants import ENTRY_DEPTH, GRIP_COMMAND_WIDTH
 
-DT = 1.0 / 24.0  # control period (s)
 HOVER_HEIGHT = 0.010  # pin tip above the perceived entrance before the guarded descent (m)
 APPROACH_SPEED = 0.03  # m/s, free-space moves
 TURN_SPEED = np.deg2rad(30.0)  # rad/s, free-space turns
@@ -32,7 +39,6 @@ SPIRAL_MAX_RADIUS = 0.008  # m: ~3 sigma of the perception error; beyond it, ret
 DIP_DEPTH = 0.0003  # TCP this far below the surface: the pin sits in the chamfer, stop and let it settle
 CATCH_FORCE = 3.0  # N lateral, twice the sliding friction at the search force: the pin caught an edge
 DIP_DWELL = 24  # control steps to settle in the chamfer before resuming the spiral
-ENTRY_DROP = ENTRY_DEPTH  # TCP this far below the surface: the pin is in the hole (as the labeller says)
 PASS_DEPTH = ENTRY_DEPTH + 0.005  # m: untouched this far below the perceived entrance (+2 sigma) = in the hole
 LATERAL_COMPLY = 2e-4  # m/N per step: in the chamfer, follow its push toward the hole axis
 YAW_COMPLY = 0.1  # rad/(N*m) per step: rotate along the measured torque (jamming relief)
@@ -52,7 +58,6 @@ RETRY_YAW_STEP = np.deg2rad(2.5)  # successive retries also try the yaw guess +-
 RETRY_RADIUS_GROWTH = 0.003  # m: and search a wider spiral each time
 HOLD_PRESS = 0.003  # m: in done, keep a light push (~3 N) so teleop jitter never unseats the plug
 DONE_HOLD_STEPS = 12  # 0.5 s
-GRIP_WIDTH = 0.0  # keep the grip closed
 
 
 def _yaw_from_cos_sin(cs):
@@ -62,7 +67,7 @@ def _yaw_from_cos_sin(cs):
 
 def _tcp_quat(yaw, yaw_offset_tcp=0.0):
     """TCP pointing down, turned by `yaw` about world z, then by `yaw_offset_tcp` about the TCP z axis."""
-    return quat_multiply(tcp_quat_for_yaw(yaw), axis_angle_to_quat(np.array([0.0, 0.0, yaw_offset_tcp])))
+    return quat_multiply(tcp_down_quat(yaw), axis_angle_to_quat(np.array([0.0, 0.0, yaw_offset_tcp])))
 
 
 class _Move:
@@ -73,7 +78,7 @@ class _Move:
         angle = 2.0 * np.arccos(min(abs(float(np.dot(self.q0, self.q1))), 1.0))
         # Minimum jerk peaks at 1.9x the mean speed: 1.5x the nominal duration keeps the peak near `speed`.
         duration = 1.5 * max(np.linalg.norm(self.p1 - self.p0) / speed, angle / TURN_SPEED)
-        self.n = max(int(np.ceil(duration / DT)), 6)
+        self.n = max(int(np.ceil(duration / CONTROL_DT)), 6)
         self.k = 0
 
     def step(self):
@@ -170,7 +175,7 @@ class PlugInExpert(ScriptedExpert):
         tcp = np.asarray(obs["tcp_pose"][:3], dtype=np.float64)
         self._tcp_rot = quat_to_mat(obs["tcp_pose"][3:])
         pos, quat = getattr(self, f"_act_{self.state}")(wrench, tcp)
-        return pos, quat, GRIP_WIDTH
+        return pos, quat, GRIP_COMMAND_WIDTH
 
     def _act_move(self, wrench, tcp):
         pos, quat = self.move.step()
@@ -190,14 +195,14 @@ class PlugInExpert(ScriptedExpert):
             return self._act_search(wrench, tcp)
         if tcp[2] - self.tip_z < self.socket_pos[2] - PASS_DEPTH:
             self.phase = "insert"  # untouched this far below the perceived top: the pin is going in
-        self.target[2] -= DESCENT_SPEED * DT
+        self.target[2] -= DESCENT_SPEED * CONTROL_DT
         return self.target.copy(), self._quat()
 
     def _act_search(self, wrench, tcp):
         if wrench[2] < 0.5 * CONTACT_FZ and tcp[2] > self.surface_z:
             self.surface_z, self.surface_known = tcp[2], True  # the highest touching height is the top
         drop = self.surface_z - tcp[2]
-        if drop > ENTRY_DROP:
+        if drop > ENTRY_DEPTH:
             self._begin_insert(tcp)
             return self._act_insert(wrench, tcp)
         if np.linalg.norm(wrench[:2]) > JAM_FORCE or abs(wrench[5]) > JAM_TORQUE:
@@ -217,7 +222,7 @@ class PlugInExpert(ScriptedExpert):
                 self.dwell = 0
             # Archimedean spiral r = b theta around the first touch, at a constant path speed.
             b = SPIRAL_PITCH / (2.0 * np.pi)
-            self.theta += SPIRAL_SPEED * DT / np.hypot(b * self.theta, 2.0 * b)
+            self.theta += SPIRAL_SPEED * CONTROL_DT / np.hypot(b * self.theta, 2.0 * b)
             r = b * self.theta
             if r > self.spiral_max_radius + RETRY_RADIUS_GROWTH * self.retries:
                 self._begin_recovery(tcp)
@@ -235,7 +240,7 @@ class PlugInExpert(ScriptedExpert):
             return self._act_done(wrench, tcp)
         # Descend at a bounded speed, never more than INSERT_PUSH ahead (a capped pushing force);
         # once the pin stops, push with the full force at once (seated, or to free a sticking pin).
-        self.target[2] = max(self.target[2] - INSERT_SPEED * DT, tcp[2] - INSERT_PUSH)
+        self.target[2] = max(self.target[2] - INSERT_SPEED * CONTROL_DT, tcp[2] - INSERT_PUSH)
         if len(self.z_hist) > 2 and self.z_hist[-3] - tcp[2] < SEAT_STALL_MOTION:
             self.target[2] = tcp[2] - INSERT_PUSH
         if len(self.z_hist) > SEAT_STALL_STEPS and wrench[2] < SEAT_FZ:
@@ -293,15 +298,15 @@ class BlindInsertionExpert(ScriptedExpert):
     def _act(self, obs):
         if not self.move.finished:
             pos, quat = self.move.step()
-            return pos, quat, GRIP_WIDTH
+            return pos, quat, GRIP_COMMAND_WIDTH
         if self.target is None:
             self.target = self.move.p1.copy()
-        self.target[2] = max(self.target[2] - DESCENT_SPEED * DT, self.seat[2])
-        if self.target[2] < self.entrance_tcp_z - ENTRY_DROP:
+        self.target[2] = max(self.target[2] - DESCENT_SPEED * CONTROL_DT, self.seat[2])
+        if self.target[2] < self.entrance_tcp_z - ENTRY_DEPTH:
             self.phase = "insert"
         if self.target[2] <= self.seat[2]:
             self.phase = "done"
             self.hold_steps += 1
             if self.hold_steps >= 2 * DONE_HOLD_STEPS:  # 1 s for the arm to settle on the target
                 self.done = True
-        return self.target.copy(), self.quat, GRIP_WIDTH
+        return self.target.copy(), self.quat, GRIP_COMMAND_WIDTH

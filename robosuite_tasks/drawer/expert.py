@@ -6,21 +6,23 @@ the perceived axis, yielding laterally, until the TCP has moved past the detent 
 breaks free). pull: pull along the perceived axis to the success opening plus a margin, yielding
 along x, y, roll and pitch. done: hold; `done` is set after HOLD_STEPS.
 
-Compliance is the task's own physical prior: the current phase's teacher (TaskSpec "drawer",
-delta_xi* = alpha w on the phase's channels) is integrated with phaforce_bench.fast's
-ResidualIntegrator and composed onto the nominal pose, exactly as the Fast corrector's output
-would be. `compliant=False` gives the stiff expert of the validity check: the same plan with no
-correction, pulling straight along the perceived axis.
+Compliance is the task's own physical prior: the current phase's teacher (the declaration's, built
+from the same corrective subspace: delta_xi* = alpha w on the phase's channels) is integrated with
+phaforce_bench.fast's ResidualIntegrator and composed onto the nominal pose, exactly as the Fast
+corrector's output would be. `compliant=False` gives the stiff expert of the validity check: the
+same plan with no correction, pulling straight along the perceived axis.
 """
 
 import numpy as np
 
+from phaforce_bench.constants import CONTROL_DT
 from phaforce_bench.expert import ScriptedExpert
 from phaforce_bench.fast import ResidualIntegrator
 from phaforce_bench.geometry import quat_conjugate, quat_multiply, quat_slerp, quat_to_axis_angle
-from robosuite_tasks.drawer import DETENT_TRAVEL, DRAWER_SPEC, HANDLE_WIDTH, grasp_quat
+from phaforce_bench.spec import comply_teacher
+from robosuite_tasks.drawer.constants import CLOSED_TOL, DETENT_TRAVEL, HANDLE_WIDTH, PULL_SUBSPACE, UNLOCK_SUBSPACE
+from robosuite_tasks.drawer.grasp import grasp_quat
 
-DT = 1.0 / 24.0  # control period (s)
 APPROACH_DISTANCE = 0.07  # pre-grasp: this far in front of the handle along the opening direction
 GRASP_DEPTH = 0.008  # TCP this far past the bar centre: the bar sits mid-pad (pads span -21..+5 mm)
 OPEN_WIDTH = 0.045  # m: 12.5 mm clearance each side of the 20 mm bar (5 sigma of the perception error)
@@ -28,7 +30,6 @@ MOVE_SPEED = 0.12  # m/s in free space
 TURN_SPEED = 0.8  # rad/s in free space
 INSERT_SPEED = 0.04  # m/s moving onto the bar
 REACHED_TOL = 0.004  # m: TCP within this of a waypoint
-CLOSED_TOL = 0.004  # m: width at most bar + this = closed on the handle (the labeller's rule too)
 CLOSE_SPEED = 0.04  # m/s of commanded width: the first pad meets the bar softly, not with a lateral slap
 CLOSE_TIMEOUT = 36  # control steps waiting for the fingers once the command reached 0
 UNLOCK_SPEED = 0.02  # m/s: the pull force ramps at ~K * v = 20 N/s until the detent breaks
@@ -68,7 +69,8 @@ class DrawerExpert(ScriptedExpert):
     def __init__(self, env, rng, teleop_noise=True, compliant=True):
         super().__init__(env, rng, teleop_noise=teleop_noise)
         self.compliant = compliant
-        self.spec = DRAWER_SPEC
+        # delta_xi*_{t,k} of the force-critical phases, as the declaration (spec.py) builds them.
+        self.teachers = {"unlock": comply_teacher(UNLOCK_SUBSPACE), "pull": comply_teacher(PULL_SUBSPACE)}
         self.integrator = ResidualIntegrator()
 
     def _reset(self, obs):
@@ -102,31 +104,31 @@ class DrawerExpert(ScriptedExpert):
         self.stage_steps += 1
         success = self.env.success_opening
         if self.stage not in ("approach", "insert"):
-            self.width = max(self.width - CLOSE_SPEED * DT, 0.0)  # close, and keep closing until the grip is firm
+            self.width = max(self.width - CLOSE_SPEED * CONTROL_DT, 0.0)  # close, and keep closing: a firm grip
         if self.stage == "approach":
-            self.nominal_pos = _toward(self.nominal_pos, self.pregrasp, MOVE_SPEED * DT)
-            self.nominal_quat = _turn_toward(self.nominal_quat, self.quat, TURN_SPEED * DT)
+            self.nominal_pos = _toward(self.nominal_pos, self.pregrasp, MOVE_SPEED * CONTROL_DT)
+            self.nominal_quat = _turn_toward(self.nominal_quat, self.quat, TURN_SPEED * CONTROL_DT)
             if np.allclose(self.nominal_pos, self.pregrasp) and np.linalg.norm(tcp - self.pregrasp) < REACHED_TOL:
                 self._set_stage("pick", "insert")
         elif self.stage == "insert":
-            self.nominal_pos = _toward(self.nominal_pos, self.grasp, INSERT_SPEED * DT)
+            self.nominal_pos = _toward(self.nominal_pos, self.grasp, INSERT_SPEED * CONTROL_DT)
             if np.allclose(self.nominal_pos, self.grasp) and np.linalg.norm(tcp - self.grasp) < REACHED_TOL:
                 self._set_stage("pick", "close")
         elif self.stage == "close":
-            timeout = self.stage_steps > CLOSE_TIMEOUT + OPEN_WIDTH / CLOSE_SPEED / DT
+            timeout = self.stage_steps > CLOSE_TIMEOUT + OPEN_WIDTH / CLOSE_SPEED / CONTROL_DT
             if width <= HANDLE_WIDTH + CLOSED_TOL or timeout:
                 self.grasp_tcp = tcp.copy()
                 self._set_stage("unlock", "unlock")
         elif self.stage == "unlock":
-            self.s_ref += UNLOCK_SPEED * DT
+            self.s_ref += UNLOCK_SPEED * CONTROL_DT
             if self.displacement(obs) > DETENT_TRAVEL:
                 # The detent gave: ease off the stretched pull so the drawer does not lurch after it.
                 self.s_ref = min(self.s_ref, self.displacement(obs) + BREAK_LEAD)
                 self._set_stage("pull", "pull")
         elif self.stage == "pull":
             final = success + PULL_MARGIN
-            self.s_ref = min(self.s_ref + PULL_SPEED * DT, final)
-            stalled = self.s_ref >= final and self.stage_steps > GIVE_UP_STEPS + (final / PULL_SPEED) / DT
+            self.s_ref = min(self.s_ref + PULL_SPEED * CONTROL_DT, final)
+            stalled = self.s_ref >= final and self.stage_steps > GIVE_UP_STEPS + (final / PULL_SPEED) / CONTROL_DT
             if self.displacement(obs) >= success + DONE_MARGIN or stalled:
                 self._set_stage("done", "hold")
         elif self.stage == "hold":
@@ -135,8 +137,7 @@ class DrawerExpert(ScriptedExpert):
         if self.phase in ("unlock", "pull"):
             self.nominal_pos = self.grasp + self.s_ref * self.axis
             if self.compliant:
-                teacher = self.spec.phases[self.spec.phase_index(self.phase)].teacher
-                self.integrator.update(teacher(obs["wrench"]))  # delta_xi*, the phase's physical prior
+                self.integrator.update(self.teachers[self.phase](obs["wrench"]))  # delta_xi*, the phase's prior
         slow = np.concatenate((self.nominal_pos, self.nominal_quat, [self.width]))
         action = self.integrator.compose(slow)
         return action[:3], action[3:7], self.width

@@ -1,0 +1,23 @@
+"""Per-episode figures of DrawerOpening, from the evaluate() dicts and the phase labels (numpy only)."""
+
+import numpy as np
+
+from robosuite_tasks.drawer.constants import PHASES
+
+DRAWER_METRICS = ("final_opening", "pull_lateral_force", "max_pull_lateral_force", "jammed")
+
+
+def drawer_metrics(evaluations, phase):
+    """final_opening (m); pull_lateral_force and max_pull_lateral_force (mean and peak N over the
+    pull-phase steps); jammed (1.0 if the drawer was jammed at any pull-phase step)."""
+    if not evaluations:
+        raise ValueError("drawer_metrics needs at least one evaluate() dict")
+    lateral = np.array([e["lateral_force"] for e in evaluations])
+    jammed = np.array([e["jammed"] for e in evaluations])
+    pull = np.asarray(phase)[: len(lateral)] == PHASES.index("pull")
+    return {
+        "final_opening": float(evaluations[-1]["drawer_opening"]),
+        "pull_lateral_force": float(lateral[pull].mean()) if pull.any() else 0.0,
+        "max_pull_lateral_force": float(lateral[pull].max()) if pull.any() else 0.0,
+        "jammed": float(jammed[pull].any()),
+    }

@@ -1,0 +1,30 @@
+"""The declaration of DrawerOpening, task "drawer" (entry point of setup.cfg, group phaforce_bench.tasks).
+
+Channels are TCP-frame: z is the pull (TCP z points into the drawer front), yaw a twist about it;
+x, y, roll, pitch are orthogonal to the pull, where yielding relieves binding. The env, the expert
+and the validity check are named by reference, imported when used.
+"""
+
+from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher
+from robosuite_tasks.drawer.constants import HORIZON, PULL_SUBSPACE, STIFF_PULL_LABEL, UNLOCK_SUBSPACE
+from robosuite_tasks.drawer.labels import label_drawer
+from robosuite_tasks.drawer.metrics import DRAWER_METRICS, drawer_metrics
+
+DRAWER = TaskSpec(
+    name="drawer",
+    env="robosuite_tasks.drawer.env:DrawerOpening",
+    phases=(
+        Phase("pick"),
+        Phase("unlock", UNLOCK_SUBSPACE, comply_teacher(UNLOCK_SUBSPACE)),
+        Phase("pull", PULL_SUBSPACE, comply_teacher(PULL_SUBSPACE)),
+        Phase("done"),
+    ),
+    labeller=label_drawer,
+    expert="robosuite_tasks.drawer.expert:DrawerExpert",
+    horizon=HORIZON,
+    metrics=DRAWER_METRICS,
+    episode_metrics=drawer_metrics,
+    gym_id="DrawerOpening-v0",
+    description="grasp a drawer's bar handle, break its detent, pull it 15 cm open without binding",
+    validity_checks=(ValidityCheck(STIFF_PULL_LABEL, run="robosuite_tasks.drawer.validity:stiff_pull"),),
+)

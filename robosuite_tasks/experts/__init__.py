@@ -1,1 +1,0 @@
-"""Scripted, force-aware experts: one per task."""

@@ -1,0 +1,50 @@
+"""The declarations of the plug-in tasks "charger" and "usb" (entry points of setup.cfg, group phaforce_bench.tasks).
+
+Phases, corrective subspaces and teachers follow the paper's Table I. Teachers in the spec's sign
+convention (compliance along the measured external wrench): search yields to tangential friction and
+the jamming torque (x, y, yaw); insert tracks F_z* (pushes on while F_z > F_z*) and relieves the torque
+about the axis. The env, the expert and the validity check are named by reference, imported when used.
+"""
+
+from dataclasses import replace
+
+from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
+from robosuite_tasks.plug_in.constants import (
+    BLIND_INSERTION_LABEL,
+    HORIZON,
+    INSERT_FZ_TARGET,
+    INSERT_SUBSPACE,
+    SEARCH_SUBSPACE,
+)
+from robosuite_tasks.plug_in.labels import label_plug_in
+from robosuite_tasks.plug_in.metrics import PLUG_IN_METRICS, plug_in_metrics
+
+PLUG_IN_PHASES = (
+    Phase("approach"),
+    Phase("search", SEARCH_SUBSPACE, comply_teacher(SEARCH_SUBSPACE)),
+    Phase("recovery"),  # retreat and retry: Slow's job, no Fast subspace
+    Phase("insert", INSERT_SUBSPACE, force_tracking_teacher(fz_target=INSERT_FZ_TARGET, comply_channels=("yaw",))),
+    Phase("done"),
+)
+
+CHARGER = TaskSpec(
+    name="charger",
+    env="robosuite_tasks.plug_in.env:ChargerPlugIn",
+    phases=PLUG_IN_PHASES,
+    labeller=label_plug_in,
+    expert="robosuite_tasks.plug_in.expert:PlugInExpert",
+    horizon=HORIZON,
+    metrics=PLUG_IN_METRICS,
+    episode_metrics=plug_in_metrics,
+    gym_id="ChargerPlugIn-v0",
+    description="Charger plug-in: 12 x 6 mm pin, 0.5 mm clearance, socket pose randomised; seated and within 3 deg",
+    validity_checks=(ValidityCheck(BLIND_INSERTION_LABEL, run="robosuite_tasks.plug_in.validity:blind_insertion"),),
+)
+
+USB = replace(
+    CHARGER,
+    name="usb",
+    env="robosuite_tasks.plug_in.env:USBPlugIn",
+    gym_id="USBPlugIn-v0",
+    description="USB plug-in: 12 x 4.5 mm pin, 0.25 mm clearance, socket pose randomised; seated and within 3 deg",
+)

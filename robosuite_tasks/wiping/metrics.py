@@ -1,0 +1,50 @@
+"""The paper's wiping figures: the wiping score of a step and the per-episode table entries (numpy only)."""
+
+import numpy as np
+
+from robosuite_tasks.wiping.constants import (
+    FULL_WIPE_FRACTION,
+    OVER_PRESSURE_FORCE,
+    PHASES,
+    SUCCESS_ERASED_FRACTION,
+    UNDER_PRESSURE_FORCE,
+)
+
+WIPING_METRICS = ("wiping_score", "mean_normal_force", "over_pressure_ratio", "under_pressure_ratio")
+
+
+def wiping_score(erased_fraction):
+    """The paper's wiping score: 1 fully wiped (>= 95 %), 0.5 partially (>= 50 %), 0 otherwise."""
+    if erased_fraction >= FULL_WIPE_FRACTION:
+        return 1.0
+    if erased_fraction >= SUCCESS_ERASED_FRACTION:
+        return 0.5
+    return 0.0
+
+
+def wiping_metrics(evaluations, phase_labels):
+    """The paper's wiping table entries for one episode.
+
+    wiping_score: of the last step (1 / 0.5 / 0). Over the steps labelled `wiping`: mean_normal_force
+    (F_n mean, N), over_pressure_ratio (fraction with F_n > 25 N), under_pressure_ratio (F_n < 2.5 N);
+    NaN when no step is labelled `wiping`. evaluations[t] is the evaluate() dict after action t, and
+    phase_labels[t] the phase of step t.
+    """
+    phase_labels = np.asarray(phase_labels)
+    if len(evaluations) != len(phase_labels):
+        raise ValueError(f"{len(evaluations)} evaluate() dicts but {len(phase_labels)} phase labels: "
+                         "expected one per step")
+    if len(evaluations) == 0:
+        raise ValueError("an episode needs at least one step to be scored")
+    force = np.array([e["normal_force"] for e in evaluations], dtype=np.float64)
+    wiping = force[phase_labels == PHASES.index("wiping")]
+    if len(wiping) == 0:
+        nan = float("nan")
+        stats = dict(mean_normal_force=nan, over_pressure_ratio=nan, under_pressure_ratio=nan)
+    else:
+        stats = dict(
+            mean_normal_force=float(np.mean(wiping)),
+            over_pressure_ratio=float(np.mean(wiping > OVER_PRESSURE_FORCE)),
+            under_pressure_ratio=float(np.mean(wiping < UNDER_PRESSURE_FORCE)),
+        )
+    return dict(wiping_score=float(evaluations[-1]["wiping_score"]), **stats)

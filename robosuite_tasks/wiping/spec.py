@@ -1,0 +1,47 @@
+"""The declarations of the wiping tasks "wipe-id" and "wipe-ood" (entry points of setup.cfg, group
+phaforce_bench.tasks).
+
+Phases pick, approach, wiping, done; only `wiping` is force-critical (corrective subspace z, teacher
+tracking F_z* = -12 N). wipe-ood trains on wipe-id's demonstrations (the paper's protocol) and is
+evaluated with the board raised 3 cm. The envs, the expert and the validity check are named by
+reference, imported when used.
+"""
+
+from dataclasses import replace
+
+from phaforce_bench.spec import WIPING_FZ_TARGET, Phase, TaskSpec, ValidityCheck, force_tracking_teacher
+from robosuite_tasks.wiping.constants import HORIZON, OOD_BOARD_RAISE
+from robosuite_tasks.wiping.labels import label_wiping
+from robosuite_tasks.wiping.metrics import WIPING_METRICS, wiping_metrics
+
+WIPING_PHASES = (
+    Phase("pick"),
+    Phase("approach"),
+    Phase("wiping", subspace=("z",), teacher=force_tracking_teacher(WIPING_FZ_TARGET)),  # F_z* = -12 N
+    Phase("done"),
+)
+
+WIPE_ID = TaskSpec(
+    name="wipe-id",
+    env="robosuite_tasks.wiping.env:Wiping",
+    phases=WIPING_PHASES,
+    labeller=label_wiping,
+    expert="robosuite_tasks.wiping.expert:WipingExpert",
+    horizon=HORIZON,
+    metrics=WIPING_METRICS,
+    episode_metrics=wiping_metrics,
+    gym_id="Wiping-v0",
+    description="pick a sponge and wipe a marked board region at a regulated normal force",
+)
+
+WIPE_OOD = replace(
+    WIPE_ID,
+    name="wipe-ood",
+    env="robosuite_tasks.wiping.env:WipingOOD",
+    env_kwargs={"board_raise": OOD_BOARD_RAISE},
+    gym_id="WipingOOD-v0",
+    description="wiping with the board raised 3 cm above the demonstration height",
+    train_task="wipe-id",
+    validity_checks=(ValidityCheck("ID nominal replayed open loop / with the wiping teacher as Fast corrector",
+                                   run="robosuite_tasks.wiping.validity:ood_replays"),),
+)
