@@ -112,6 +112,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     results, lines = [], []
     try:
         if partial:
+            partial.parent.mkdir(parents=True, exist_ok=True)
             partial.write_text("")
         for i in range(trials):
             episode, rec = run_episode(env, spec, policy, seed + i, config=executor_config,

@@ -90,8 +90,10 @@ class Registry:
         self._notify(obj)
         return obj
 
-    def unregister(self, name):
+    def forget(self, name):
+        """Drop a run-time registration and any cached entry-point load of `name` (tests, reloads)."""
         self._runtime.pop(name, None)
+        self._loaded.pop(name, None)
 
     def _notify(self, obj):
         for listener in self.listeners:

@@ -25,7 +25,6 @@ CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")  # c_t / delta_xi channels, T
 ALPHA_XYZ = 5e-5  # alpha_x = alpha_y = alpha_z, m/N per control step
 ALPHA_RPY = 3e-2  # alpha_roll = alpha_pitch = alpha_yaw, rad/(N*m) per control step
 ALPHA = np.array([ALPHA_XYZ] * 3 + [ALPHA_RPY] * 3)
-WIPING_FZ_TARGET = -12.0  # F_z* (N): F_n* = 12 N under F_z = -F_n
 
 
 def channel_mask(channels) -> np.ndarray:

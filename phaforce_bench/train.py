@@ -6,6 +6,7 @@ datasets with the fields the method asks for, the normaliser, the task the polic
 """
 
 from phaforce_bench.training import train
+from phaforce_bench.training.rng import seed_everything
 
 
 def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
@@ -36,6 +37,9 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
               horizon=config.horizon, wrench_window=config.wrench_window, **cls.dataset_options(config))
     train_data = SequenceDataset(data, demos=train_demos, **kw)
     val_data = SequenceDataset(data, demos=val_demos, **kw) if val_demos else None
+    # The initial weights come from config.seed: torch seeds its default generator randomly at start-up,
+    # so without this two runs of the same command trained different networks.
+    seed_everything(config.seed)
     policy = cls(config, train_data.shapes(), spec)
     policy.fit_normalizer(train_data.stats())
     meta = {"profile": profile, "task": spec.name, "train_task": demo_spec.name, "data": str(data)}

@@ -244,3 +244,19 @@ def test_non_finite_values_are_refused_naming_demo_and_key(tmp_path):
 def test_an_unknown_demo_name_is_refused(two_demo_file):
     with pytest.raises(DatasetError, match=r"two\.hdf5.*demo_7"):
         SequenceDataset(two_demo_file, demos=["demo_0", "demo_7"])
+
+
+def test_the_same_training_command_trains_the_same_network_whatever_the_global_rng(two_demo_file, tmp_path):
+    """torch seeds its default generator randomly at start-up: the initial weights must come from config.seed."""
+    import torch
+
+    from phaforce_bench.train import train_method
+
+    weights = []
+    for run, noise in enumerate((1, 2)):
+        torch.manual_seed(noise)  # a different process, or other work before training
+        policy, _ = train_method("dp", two_demo_file, tmp_path / f"run{run}", profile="smoke",
+                                 overrides={"train_steps": 2, "batch_size": 4}, progress=False, log=lambda *a: None)
+        weights.append(policy.state_dict())
+    for key, value in weights[0].items():
+        assert torch.equal(value, weights[1][key]), key

@@ -6,6 +6,7 @@ collection workers that find the task the same way. Nothing here registers anyth
 """
 
 import json
+import sys
 import textwrap
 
 import pytest
@@ -121,7 +122,11 @@ def outside_lab(tmp_path, monkeypatch):
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: outside-lab\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(ENTRY_POINTS)
     monkeypatch.syspath_prepend(str(site))
-    return tmp_path
+    yield tmp_path
+    for name in [m for m in sys.modules if m == "outside_lab" or m.startswith("outside_lab.")]:
+        del sys.modules[name]  # the next test installs its own copy
+    TASKS.forget("outside-reach")
+    METHODS.forget("outside_linear")
 
 
 def test_an_outside_task_and_method_are_collected_trained_and_evaluated_by_name(outside_lab, capsys):

@@ -66,3 +66,6 @@ LABEL_MAX_DROPOUT = 24  # control steps (1 s): a shorter loss of contact stays i
 # ---------------------------------------------------------------- validity figures
 OPEN_LOOP_LABEL = "ID nominal replayed open loop"
 TEACHER_LABEL = "ID nominal + wiping teacher as Fast corrector"
+
+# The wiping teacher (paper Sec. IV-B): track F_z* = -12 N, i.e. F_n* = 12 N under F_z = -F_n.
+WIPING_FZ_TARGET = -12.0

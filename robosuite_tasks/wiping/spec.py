@@ -9,8 +9,8 @@ reference, imported when used.
 
 from dataclasses import replace
 
-from phaforce_bench.spec import WIPING_FZ_TARGET, Phase, TaskSpec, ValidityCheck, force_tracking_teacher
-from robosuite_tasks.wiping.constants import HORIZON, OOD_BOARD_RAISE
+from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
+from robosuite_tasks.wiping.constants import HORIZON, OOD_BOARD_RAISE, WIPING_FZ_TARGET
 from robosuite_tasks.wiping.labels import label_wiping
 from robosuite_tasks.wiping.metrics import WIPING_METRICS, wiping_metrics
 
