@@ -92,6 +92,7 @@ def _cmd_train(args):
 
     check_writable(Path(args.out) / "policy.pt", "--out")
     overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
+    overrides.update(dict(args.set))
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
                               overrides=overrides, resume=args.resume)
     print(json.dumps(summary))
@@ -178,6 +179,17 @@ def _int_at_least(lo):
     return parse
 
 
+def _config_override(text):
+    """argparse type: "key=value" -> (key, value), the value parsed as JSON where it is JSON."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
     count, seed = _int_at_least(1), _int_at_least(0)
@@ -212,6 +224,9 @@ def build_parser():
     p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
     p.add_argument("--steps", type=count, help="override the profile's training steps")
     p.add_argument("--obs", choices=("state", "image"), help="override the profile's observation mode")
+    p.add_argument("--set", action="append", default=[], type=_config_override, metavar="KEY=VALUE",
+                   help="override one config field on top of the profile (VALUE as JSON, else a string), "
+                        "e.g. --set gripper_obs=none --set train_steps=3000")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
     p.set_defaults(func=_cmd_train)
 

@@ -4,6 +4,7 @@ A sample is one (demo, t) pair of a collected dataset (phaforce_bench.dataset's 
 
     obs/wrench_hist    (n_obs, H_w, 6) float32  w_t^hist, rebuilt with dataset.wrench_history (= the env's ring buffer)
     obs/proprio        (n_obs, 10) float32      s_t = TCP position + rot6d(TCP quaternion) + gripper width
+                                                (9 without the width: gripper_obs="none")
     obs/object_state   (n_obs, D) float32       perceived object state [obs_mode "state"]
     obs/<cam>_image    (n_obs, H, W, 3) uint8   [obs_mode "image"]
     action             (H_a, 10) float32        a_t..a_{t+H_a-1} in the 10-D action space (pos, rot6d, width)
@@ -44,16 +45,29 @@ CONTACT_FUTURE_WINDOW = 8  # K_f, the paper's default
 PHASE_OFFSET = 3  # delta, the paper's default
 
 
-def proprio_from_env(tcp_pose, gripper_width):
-    """s_t = position + rot6d(quaternion) + width.  tcp_pose (..., 7), gripper_width (..., 1) -> (..., 10) float32."""
+GRIPPER_OBS = ("width", "none")  # what s_t says of the gripper: its measured opening, or nothing
+
+
+def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width"):
+    """s_t = position + rot6d(quaternion) [+ width].  tcp_pose (..., 7), gripper_width (..., 1) -> (..., 10)
+    float32, or (..., 9) with gripper_obs="none" (the planner does not see its own gripper)."""
+    if gripper_obs not in GRIPPER_OBS:
+        raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
     tcp_pose = np.asarray(tcp_pose, dtype=np.float64)
     width = np.asarray(gripper_width, dtype=np.float64)
     if tcp_pose.shape[-1] != 7:
         raise ValueError(f"tcp_pose has shape {tcp_pose.shape}: expected (..., 7) = position (3) + quaternion xyzw (4)")
     if width.shape[-1:] != (1,):
         width = width[..., None]  # a scalar width per step
-    s = np.concatenate([tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7]), width], -1)
-    return s.astype(np.float32)
+    parts = [tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7])] + ([width] if gripper_obs == "width" else [])
+    return np.concatenate(parts, -1).astype(np.float32)
+
+
+def snap_to_levels(width, levels):
+    """Each width (any shape) replaced by the nearest of the declared gripper command levels (m)."""
+    levels = np.asarray(levels, dtype=np.float64)
+    width = np.asarray(width, dtype=np.float64)
+    return levels[np.argmin(np.abs(width[..., None] - levels), axis=-1)]
 
 
 def _required_env_keys(obs_mode, cameras):
@@ -68,7 +82,7 @@ def _check_obs_mode(obs_mode, cameras):
         raise ValueError("obs_mode 'image' needs at least one camera")
 
 
-def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2):
+def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, gripper_obs="width"):
     """The dataset's "obs" dict from the last env observation dicts (oldest first), as numpy arrays.
 
     history: list of env obs dicts; fewer than n_obs_steps (episode start) -> the first is repeated,
@@ -96,7 +110,7 @@ def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2):
     out = {
         "wrench_hist": stack("wrench_hist", np.float32),
         "proprio": proprio_from_env(stack("tcp_pose", np.float64),
-                                    np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames])),
+                                    np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames]), gripper_obs),
     }
     if obs_mode == "state":
         out["object_state"] = stack("object_state", np.float32)
@@ -137,13 +151,15 @@ class SequenceDataset(torch.utils.data.Dataset):
 
     def __init__(self, path, task=None, obs_mode="state", cameras=DEFAULT_CAMERAS, n_obs_steps=2, horizon=16,
                  wrench_window=36, contact_future_window=CONTACT_FUTURE_WINDOW, phase_offset=PHASE_OFFSET,
-                 demos=None, fields=None):
+                 demos=None, fields=None, gripper_obs="width", gripper_levels=None):
         _check_obs_mode(obs_mode, cameras)
         fields = tuple(OPTIONAL_FIELDS) if fields is None else tuple(fields)
         unknown = sorted(set(fields) - set(OPTIONAL_FIELDS))
         if unknown:
             raise ValueError(f"unknown dataset field(s) {unknown}: expected some of {sorted(OPTIONAL_FIELDS)}")
         self.fields = fields
+        self.gripper_obs = gripper_obs
+        self.gripper_levels = tuple(gripper_levels) if gripper_levels else None  # snap the width targets
         for name, value, low in (("n_obs_steps", n_obs_steps, 1), ("horizon", horizon, 1),
                                  ("wrench_window", wrench_window, 1),
                                  ("contact_future_window", contact_future_window, 1),
@@ -239,7 +255,10 @@ class SequenceDataset(torch.utils.data.Dataset):
         cat = np.concatenate
 
         self._action = cat([action8_to_action10(d["actions"]) for d in loaded]).astype(np.float32)  # (N, 10)
-        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"]) for d in loaded])  # (N, 10)
+        if self.gripper_levels:  # commanded widths as the task's declared levels (e.g. open / closed)
+            self._action[:, -1] = snap_to_levels(self._action[:, -1], self.gripper_levels)
+        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"], self.gripper_obs)
+                             for d in loaded])  # (N, 10) or (N, 9)
         self._wrench = cat([d["obs/wrench"] for d in loaded]).astype(np.float32)  # (N, 6)
         self._wrench_hist = cat([wrench_history(d["obs/wrench"], self.wrench_window)
                                  for d in loaded]).astype(np.float32)  # (N, H_w, 6)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from phaforce_bench.data import obs_from_history
+from phaforce_bench.data import obs_from_history, snap_to_levels
 from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
 from phaforce_bench.policy.base import Chunk
 from phaforce_bench.rollout import rollout
@@ -59,6 +59,13 @@ class SlowFastActor:
         self.config = config or ExecutorConfig()
         c = policy.config
         self.obs_mode, self.cameras, self.n_obs = c.obs_mode, tuple(c.cameras), c.n_obs_steps
+        self.gripper_obs = c.gripper_obs
+        self.gripper_levels = None
+        if c.gripper_command == "levels":
+            if not spec.gripper_levels:
+                raise ValueError(f"{policy.name} commands the gripper by levels, but task {spec.name!r} declares none "
+                                 f"(TaskSpec.gripper_levels)")
+            self.gripper_levels = spec.gripper_levels
         if self.config.latency_steps + self.config.replan_every > c.horizon:
             raise ValueError(f"latency {self.config.latency_steps} + replan interval {self.config.replan_every} steps "
                              f"exceed the chunk horizon H_a = {c.horizon}: the chunk would run out before the next")
@@ -88,7 +95,7 @@ class SlowFastActor:
         cfg = self.config
         self.history = (self.history + [obs])[-self.n_obs:]
         if self.t % cfg.replan_every == 0:  # Slow planner, f_s
-            chunk = Chunk.of(self.policy.plan(obs_from_history(self.history, self.obs_mode, self.cameras, self.n_obs)))
+            chunk = Chunk.of(self.policy.plan(obs_from_history(self.history, self.obs_mode, self.cameras, self.n_obs, self.gripper_obs)))
             self.pending = (chunk, self.t)
             self.records["plan_step"].append(self.t)
         if self.pending is not None and self.t >= self.pending[1] + cfg.latency_steps:
@@ -97,12 +104,16 @@ class SlowFastActor:
         slow, index = self._slow_action()
         executed, out = slow, None
         if self.policy.has_corrector:  # Fast corrector, f_c
-            out = self.policy.correct(obs_from_history([obs], self.obs_mode, self.cameras, 1), slow, index, self.chunk)
+            out = self.policy.correct(obs_from_history([obs], self.obs_mode, self.cameras, 1, self.gripper_obs), slow, index,
+                                      self.chunk)
             if out is not None and out.action is not None:
                 executed = np.asarray(out.action, dtype=np.float64)
             elif out is not None and out.delta_xi is not None:
                 self.integrator.update(out.delta_xi, contact_prob=out.contact_prob)
                 executed = self.integrator.compose(slow)  # T_t = T_slow o Delta T_fast
+        if self.gripper_levels is not None:  # the gripper takes only the task's declared levels
+            executed = np.array(executed)
+            executed[7] = snap_to_levels(executed[7], self.gripper_levels)
         if out is not None and out.phase_belief is not None:
             self.phase = self.spec.phase_names[int(np.argmax(out.phase_belief))]
         r = self.records

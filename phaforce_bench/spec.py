@@ -114,6 +114,8 @@ class TaskSpec:
         train_task: the task whose demonstrations a policy for this one trains on ("" = itself; Wipe-OOD
             trains on Wipe-ID's, the paper's protocol).
         version: bump when a change makes old datasets, checkpoints or results incomparable.
+        gripper_levels: the gripper command levels (m) the task's expert uses (e.g. open, closed); a policy
+            with gripper_command="levels" is trained on and executes only these.
     """
 
     name: str
@@ -130,6 +132,7 @@ class TaskSpec:
     validity_checks: tuple = ()
     train_task: str = ""
     version: str = "1"
+    gripper_levels: tuple = ()
 
     @property
     def env_name(self):

@@ -33,8 +33,15 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     spec = task if isinstance(task, TaskSpec) else get_task(task)
     demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)
     train_demos, val_demos = split_demos(data, val_fraction=0.1, seed=config.seed)
+    levels = None
+    if config.gripper_command == "levels":
+        if not demo_spec.gripper_levels:
+            raise ValueError(f"gripper_command='levels' needs the task's gripper levels; {demo_spec.name!r} declares "
+                             f"none (TaskSpec.gripper_levels)")
+        levels = demo_spec.gripper_levels
     kw = dict(task=demo_spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
-              horizon=config.horizon, wrench_window=config.wrench_window, **cls.dataset_options(config))
+              horizon=config.horizon, wrench_window=config.wrench_window, gripper_obs=config.gripper_obs,
+              gripper_levels=levels, **cls.dataset_options(config))
     train_data = SequenceDataset(data, demos=train_demos, **kw)
     val_data = SequenceDataset(data, demos=val_demos, **kw) if val_demos else None
     # The initial weights come from config.seed: torch seeds its default generator randomly at start-up,

@@ -260,3 +260,29 @@ def test_the_same_training_command_trains_the_same_network_whatever_the_global_r
         weights.append(policy.state_dict())
     for key, value in weights[0].items():
         assert torch.equal(value, weights[1][key]), key
+
+
+# ------------------------------------------------------------------------- the gripper in s_t and a_t
+def test_without_the_gripper_in_proprio_the_planner_sees_position_and_rot6d_only(recorded):
+    path, _, seen = recorded
+    s = proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="none")
+    np.testing.assert_array_equal(s, proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"])[:9])
+    ds = SequenceDataset(path, n_obs_steps=2, gripper_obs="none")
+    assert ds.shapes()["proprio"] == (9,)
+    for t in (0, 5):  # deployment builds the same 9-D proprio
+        obs = obs_from_history(seen[: t + 1], "state", n_obs_steps=2, gripper_obs="none")
+        np.testing.assert_array_equal(obs["proprio"], ds[t]["obs"]["proprio"].numpy())
+    with pytest.raises(ValueError, match="gripper_obs='binary'"):
+        proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="binary")
+
+
+def test_with_gripper_levels_every_width_target_is_one_of_the_declared_levels(two_demo_file):
+    from phaforce_bench.data import snap_to_levels
+
+    np.testing.assert_array_equal(snap_to_levels([0.08, 0.05, 0.03, 0.0, 0.1], (0.08, 0.0)), [0.08, 0.08, 0.0, 0.0, 0.08])
+    plain = SequenceDataset(two_demo_file)
+    snapped = SequenceDataset(two_demo_file, gripper_levels=(0.08, 0.0))
+    widths = snapped._action[:, -1]
+    assert set(np.unique(widths)) <= {np.float32(0.08), np.float32(0.0)}
+    np.testing.assert_array_equal(widths, snap_to_levels(plain._action[:, -1], (0.08, 0.0)).astype(np.float32))
+    np.testing.assert_array_equal(snapped._action[:, :9], plain._action[:, :9])  # the pose targets are untouched

@@ -131,3 +131,23 @@ def test_correct_receives_the_payload_of_the_chunk_executing_after_latency_match
     assert policy.seen[:3] == [(None, -1)] * 3
     for t, (payload, k) in enumerate(policy.seen[3:], start=3):
         assert payload == 4 * ((t - 3) // 4) and k == t - payload
+
+
+def test_a_policy_commanding_levels_executes_only_the_tasks_declared_gripper_levels(env):
+    from dataclasses import replace
+
+    class HalfOpen(ChunkPolicy):  # plans a width between the levels
+        def plan(self, obs_seq):
+            chunk = super().plan(obs_seq)
+            chunk[:, 7] = np.linspace(0.0, 0.1, 16)
+            return chunk
+
+    policy = HalfOpen()
+    policy.config = replace(policy.config, gripper_command="levels")
+    with pytest.raises(ValueError, match="declares none"):
+        run_episode(env, SPEC, policy, seed=0, max_steps=4)
+    spec = replace(SPEC, gripper_levels=(0.08, 0.0))
+    _, rec = run_episode(env, spec, policy, seed=0, config=ExecutorConfig(latency_steps=0), max_steps=8)
+    assert {round(a[7], 6) for a in rec["executed_action"]} <= {0.08, 0.0}
+    slow = np.array(rec["slow_action"])[:, 7]
+    np.testing.assert_array_equal(np.array(rec["executed_action"])[:, 7], np.where(slow > 0.04, 0.08, 0.0))

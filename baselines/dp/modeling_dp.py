@@ -11,7 +11,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from phaforce_bench.constants import GRIPPER_WIDTH_RANGE, PROPRIO_DIM
+from phaforce_bench.constants import GRIPPER_WIDTH_RANGE
 from phaforce_bench.geometry import action10_to_action8
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
@@ -40,10 +40,11 @@ class DiffusionPolicy(Policy):
             self.visual_proj = nn.Identity()
         # Only the pooled embedding is used here; the per-step tokens are for PhaForce's cross-attention.
         self.force_encoder = ForceEncoder(d_token=c.force_hidden, d_pooled=c.d_force, hidden=c.force_hidden) if c.use_force else None
-        per_step = c.d_model + PROPRIO_DIM + (c.d_force if c.use_force else 0)
+        proprio_dim = shapes["proprio"][0]  # 10, or 9 when the planner does not see the gripper
+        per_step = c.d_model + proprio_dim + (c.d_force if c.use_force else 0)
         self.head = DiffusionHead(c.action_dim, c.horizon, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
                                   c.diffusion_train_steps, c.diffusion_inference_steps)
-        fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", PROPRIO_DIM), "wrench": ("robust", 6)}
+        fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", proprio_dim), "wrench": ("robust", 6)}
         if c.obs_mode == "state":
             fields["object_state"] = ("minmax", shapes["object_state"][0])
         self.normalizer = Normalizer(fields)
@@ -63,7 +64,7 @@ class DiffusionPolicy(Policy):
         else:
             state = self.normalizer.normalize("object_state", obs["object_state"].flatten(0, 1))
             feats.append(self.visual_encoder(state))  # v_t: (B*n, d)
-        feats.append(self.normalizer.normalize("proprio", obs["proprio"].flatten(0, 1)))  # s_t: (B*n, 10)
+        feats.append(self.normalizer.normalize("proprio", obs["proprio"].flatten(0, 1)))  # s_t: (B*n, 10 or 9)
         if self.force_encoder is not None:
             wrench = self.normalizer.normalize("wrench", obs["wrench_hist"].flatten(0, 1))  # (B*n, H_w, 6)
             feats.append(self.force_encoder(wrench)[1])  # f_t^emb: (B*n, d_f)

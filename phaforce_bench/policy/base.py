@@ -32,6 +32,11 @@ class PolicyConfig:
     obs_mode: str = "image"  # "image" (three views) or "state" (perceived object state)
     cameras: tuple = ("wrist", "left", "right")
     n_obs_steps: int = 2  # observation frames conditioning the planner
+    # What the planner's proprio s_t says of the gripper: "width" (its measured opening) or "none".
+    gripper_obs: str = "width"
+    # How the gripper is commanded: "width" (any opening) or "levels" (the task's declared
+    # TaskSpec.gripper_levels: targets and executed commands snapped to the nearest level).
+    gripper_command: str = "width"
     horizon: int = 16  # H_a, action chunk in control steps
     wrench_window: int = 36  # H_w
     action_dim: int = 10  # xyz + 6D rotation + width
@@ -52,6 +57,12 @@ class PolicyConfig:
     seed: int = 0
     # Method-specific profile overrides, merged over PROFILES by apply_profile (a subclass sets its own).
     profiles: ClassVar[dict] = {}
+
+    def __post_init__(self):
+        for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", ("width", "none")),
+                              ("gripper_command", ("width", "levels"))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")
 
     def to_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -83,3 +83,6 @@ LABEL_CONTACT_FORCE = 3.0  # N: |F| above this is contact whatever the gripper d
 
 # ---------------------------------------------------------------- validity figures
 STIFF_PULL_LABEL = "stiff pull (no lateral compliance)"
+
+# The expert's gripper commands, declared as the task's gripper levels (TaskSpec.gripper_levels).
+OPEN_WIDTH = 0.045  # m: 12.5 mm clearance each side of the 20 mm bar (5 sigma of the perception error)

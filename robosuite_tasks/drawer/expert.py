@@ -20,12 +20,18 @@ from phaforce_bench.expert import ScriptedExpert
 from phaforce_bench.fast import ResidualIntegrator
 from phaforce_bench.geometry import quat_conjugate, quat_multiply, quat_slerp, quat_to_axis_angle
 from phaforce_bench.spec import comply_teacher
-from robosuite_tasks.drawer.constants import CLOSED_TOL, DETENT_TRAVEL, HANDLE_WIDTH, PULL_SUBSPACE, UNLOCK_SUBSPACE
+from robosuite_tasks.drawer.constants import (
+    CLOSED_TOL,
+    DETENT_TRAVEL,
+    HANDLE_WIDTH,
+    OPEN_WIDTH,
+    PULL_SUBSPACE,
+    UNLOCK_SUBSPACE,
+)
 from robosuite_tasks.drawer.grasp import grasp_quat
 
 APPROACH_DISTANCE = 0.07  # pre-grasp: this far in front of the handle along the opening direction
 GRASP_DEPTH = 0.008  # TCP this far past the bar centre: the bar sits mid-pad (pads span -21..+5 mm)
-OPEN_WIDTH = 0.045  # m: 12.5 mm clearance each side of the 20 mm bar (5 sigma of the perception error)
 MOVE_SPEED = 0.12  # m/s in free space
 TURN_SPEED = 0.8  # rad/s in free space
 INSERT_SPEED = 0.04  # m/s moving onto the bar

@@ -6,7 +6,7 @@ and the validity check are named by reference, imported when used.
 """
 
 from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher
-from robosuite_tasks.drawer.constants import HORIZON, PULL_SUBSPACE, STIFF_PULL_LABEL, UNLOCK_SUBSPACE
+from robosuite_tasks.drawer.constants import HORIZON, OPEN_WIDTH, PULL_SUBSPACE, STIFF_PULL_LABEL, UNLOCK_SUBSPACE
 from robosuite_tasks.drawer.labels import label_drawer
 from robosuite_tasks.drawer.metrics import DRAWER_METRICS, drawer_metrics
 
@@ -22,6 +22,7 @@ DRAWER = TaskSpec(
     labeller=label_drawer,
     expert="robosuite_tasks.drawer.expert:DrawerExpert",
     horizon=HORIZON,
+    gripper_levels=(OPEN_WIDTH, 0.0),  # open before the grasp, closed on the bar (the expert ramps between)
     metrics=DRAWER_METRICS,
     episode_metrics=drawer_metrics,
     gym_id="DrawerOpening-v0",

@@ -11,6 +11,7 @@ from dataclasses import replace
 from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
 from robosuite_tasks.plug_in.constants import (
     BLIND_INSERTION_LABEL,
+    GRIP_COMMAND_WIDTH,
     HORIZON,
     INSERT_FZ_TARGET,
     INSERT_SUBSPACE,
@@ -34,6 +35,7 @@ CHARGER = TaskSpec(
     labeller=label_plug_in,
     expert="robosuite_tasks.plug_in.expert:PlugInExpert",
     horizon=HORIZON,
+    gripper_levels=(GRIP_COMMAND_WIDTH,),  # the plug is held closed throughout
     metrics=PLUG_IN_METRICS,
     episode_metrics=plug_in_metrics,
     gym_id="ChargerPlugIn-v0",

@@ -69,3 +69,7 @@ TEACHER_LABEL = "ID nominal + wiping teacher as Fast corrector"
 
 # The wiping teacher (paper Sec. IV-B): track F_z* = -12 N, i.e. F_n* = 12 N under F_z = -F_n.
 WIPING_FZ_TARGET = -12.0
+
+# The expert's gripper commands, declared as the task's gripper levels (TaskSpec.gripper_levels).
+OPEN_WIDTH = 0.08  # m: 15 mm clearance each side of the 5 cm sponge
+CLOSED_WIDTH = 0.0  # commanding fully closed squeezes the sponge with the gripper's full force

@@ -11,10 +11,14 @@ import numpy as np
 from phaforce_bench.constants import CONTROL_FREQ
 from phaforce_bench.expert import ScriptedExpert
 from phaforce_bench.geometry import tcp_down_quat
-from robosuite_tasks.wiping.constants import LIFT_HEIGHT, MARKER_REGION_HALF_SIZE, SPONGE_HALF_SIZE
+from robosuite_tasks.wiping.constants import (
+    CLOSED_WIDTH,
+    LIFT_HEIGHT,
+    MARKER_REGION_HALF_SIZE,
+    OPEN_WIDTH,
+    SPONGE_HALF_SIZE,
+)
 
-OPEN_WIDTH = 0.08  # m: 15 mm clearance each side of the 5 cm sponge
-CLOSED_WIDTH = 0.0  # commanding fully closed squeezes the sponge with the gripper's full force
 GRASP_ABOVE_CENTER = 0.009  # m: the pads hold the sponge's top half; ~18 mm of sponge below the fingertips
 PROTRUSION = SPONGE_HALF_SIZE[2] + GRASP_ABOVE_CENTER  # sponge bottom below the TCP when held
 HOVER = 0.10  # m above the sponge's resting centre before descending on it

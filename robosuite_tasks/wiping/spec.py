@@ -10,7 +10,7 @@ reference, imported when used.
 from dataclasses import replace
 
 from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
-from robosuite_tasks.wiping.constants import HORIZON, OOD_BOARD_RAISE, WIPING_FZ_TARGET
+from robosuite_tasks.wiping.constants import CLOSED_WIDTH, HORIZON, OOD_BOARD_RAISE, OPEN_WIDTH, WIPING_FZ_TARGET
 from robosuite_tasks.wiping.labels import label_wiping
 from robosuite_tasks.wiping.metrics import WIPING_METRICS, wiping_metrics
 
@@ -28,6 +28,7 @@ WIPE_ID = TaskSpec(
     labeller=label_wiping,
     expert="robosuite_tasks.wiping.expert:WipingExpert",
     horizon=HORIZON,
+    gripper_levels=(OPEN_WIDTH, CLOSED_WIDTH),
     metrics=WIPING_METRICS,
     episode_metrics=wiping_metrics,
     gym_id="Wiping-v0",
