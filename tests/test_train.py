@@ -309,3 +309,14 @@ def test_a_stage_naming_an_unknown_submodule_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(policy, "training_stages", lambda: (TrainStage("a", ("decoder",)),))
     with pytest.raises(ValueError, match=r"stage 'a' trains unknown submodule\(s\) \['decoder'\]"):
         train(policy, LinearData(), tmp_path, **QUIET)
+
+
+def test_learning_curve_points_keep_their_own_checkpoint_with_a_validation_loss(tmp_path):
+    config = make_config(train_steps=40, checkpoint_every=20, keep_checkpoints=(15, 40))
+    train(make_policy(config), LinearData(), tmp_path, val_data=LinearData(n=16, seed=1), **QUIET)
+    for step in (15, 40):
+        _, meta = load_policy(tmp_path / f"policy_step{step}.pt")
+        assert meta["step"] == step and meta["val_loss"] is not None
+    assert not (tmp_path / "policy_step20.pt").exists()
+    _, rows = read_log(tmp_path)
+    assert [r["step"] for r in rows if r["val_loss"]] == ["15", "20", "40"]

@@ -54,6 +54,7 @@ class PolicyConfig:
     ema_power: float = 0.75
     ema_max_decay: float = 0.9999
     checkpoint_every: int = 1000
+    keep_checkpoints: tuple = ()  # steps at which policy.pt is also kept as policy_step<N>.pt (learning curves)
     seed: int = 0
     # Method-specific profile overrides, merged over PROFILES by apply_profile (a subclass sets its own).
     profiles: ClassVar[dict] = {}

@@ -29,6 +29,7 @@ are skipped) and reaches the same final weights as an uninterrupted run (same de
 """
 
 import math
+import shutil
 import time
 from pathlib import Path
 
@@ -47,6 +48,11 @@ from phaforce_bench.training.schedule import ShuffleSampler, make_lr_schedule
 from phaforce_bench.training.state import config_dict, load_weights, read_train_state, write_train_state
 
 POLICY_FILE, STATE_FILE, LOG_FILE, CONFIG_FILE = "policy.pt", "train_state.pt", "log.csv", "config.json"
+
+
+def kept_policy_file(step, stage=None):
+    """policy_step<N>.pt (policy_<stage>_step<N>.pt for methods with several stages)."""
+    return f"policy_{stage}_step{step}.pt" if stage else f"policy_step{step}.pt"
 ROWS_PER_CHECKPOINT = 10  # log.csv gets a row every checkpoint_every / 10 steps (and at every checkpoint)
 LOSS_SMOOTHING = 0.95  # progress bar: exponential smoothing of the per-step loss
 
@@ -243,7 +249,8 @@ def _train_stage(policy, stages, index, completed, config, base_config, base_tra
             bar.update(1)
             bar.set_postfix(loss=f"{smoothed:.4g}", samples_per_s=f"{(samples_seen / max(elapsed, 1e-9)):.0f}",
                             refresh=False)
-            is_checkpoint = step % config.checkpoint_every == 0 or step == total
+            keep = step in config.keep_checkpoints
+            is_checkpoint = step % config.checkpoint_every == 0 or step == total or keep
             if step % log_every == 0 or is_checkpoint:
                 row = window.row(step, lr, elapsed)
                 last_loss = row["loss"]
@@ -253,6 +260,8 @@ def _train_stage(policy, stages, index, completed, config, base_config, base_tra
                 window = Window()
             if is_checkpoint:
                 checkpoint(elapsed_before + time.perf_counter() - started)
+            if keep:  # a learning-curve point: this step's EMA policy, kept beside the latest
+                shutil.copyfile(out_dir / POLICY_FILE, out_dir / kept_policy_file(step, stage.name if multi else None))
     except KeyboardInterrupt:
         log(f"{what}: interrupted at step {step}; resume continues from the last checkpoint")
         raise

@@ -10,7 +10,7 @@ from phaforce_bench.io import atomic_write_bytes
 
 STATE_FORMAT = "phaforce-bench/train-state-v2"
 # A resumed run may extend or re-space the run; any other change would silently break reproducibility.
-RESUMABLE_CHANGES = ("train_steps", "checkpoint_every")
+RESUMABLE_CHANGES = ("train_steps", "checkpoint_every", "keep_checkpoints")
 
 
 def config_dict(config):
