@@ -165,3 +165,22 @@ def test_a_checkpoint_that_would_run_code_is_not_executed(tmp_path):
     torch.save({"format": "phaforce-bench/policy-v2", "evil": Evil()}, path, pickle_protocol=pickle.DEFAULT_PROTOCOL)
     with pytest.raises(ValueError, match="unsafe"):
         load_policy(path)
+
+
+def test_the_gripper_head_commands_only_the_tasks_levels_and_adds_its_cross_entropy():
+    from dataclasses import replace
+
+    from phaforce_bench.registry import get_task
+    from tests import tiny_task  # noqa: F401  (registers table-press)
+
+    config = replace(apply_profile(DPConfig(), "smoke"), gripper_head=True)
+    with pytest.raises(ValueError, match="gripper levels"):
+        DiffusionPolicy(config, SHAPES, get_task("table-press"))  # table-press declares no levels
+    task = replace(get_task("table-press"), gripper_levels=(0.08, 0.0))
+    torch.manual_seed(0)
+    policy = DiffusionPolicy(config, SHAPES, task)
+    fit_on(policy, smooth_batch(16))
+    _, logs = policy.loss(smooth_batch(8))
+    assert logs["gripper_loss"] > 0 and "diffusion_loss" in logs
+    widths = np.asarray(policy.eval().plan(obs_seq(), generator=torch.Generator().manual_seed(0)))[:, 7]
+    assert set(np.round(widths, 6)) <= {0.08, 0.0}

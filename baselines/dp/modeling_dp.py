@@ -15,6 +15,7 @@ from phaforce_bench.constants import GRIPPER_WIDTH_RANGE
 from phaforce_bench.geometry import action10_to_action8
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
+from phaforce_bench.nn.gripper import GripperLevelHead
 from phaforce_bench.nn.normalizer import Normalizer
 from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder
 from phaforce_bench.policy.base import Chunk, Policy
@@ -44,6 +45,11 @@ class DiffusionPolicy(Policy):
         per_step = c.d_model + proprio_dim + (c.d_force if c.use_force else 0)
         self.head = DiffusionHead(c.action_dim, c.horizon, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
                                   c.diffusion_train_steps, c.diffusion_inference_steps)
+        self.gripper_head = None
+        if c.gripper_head:
+            if task is None or not task.gripper_levels:
+                raise ValueError("gripper_head=True needs the task's gripper levels (TaskSpec.gripper_levels)")
+            self.gripper_head = GripperLevelHead(per_step * c.n_obs_steps, c.horizon, task.gripper_levels)
         fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", proprio_dim), "wrench": ("robust", 6)}
         if c.obs_mode == "state":
             fields["object_state"] = ("minmax", shapes["object_state"][0])
@@ -75,7 +81,12 @@ class DiffusionPolicy(Policy):
         cond = self.encode_obs(batch["obs"])
         actions = self.normalizer.normalize("action", batch["action"])  # (B, H_a, 10)
         loss = self.head.loss(actions, cond)
-        return loss, {"diffusion_loss": float(loss.detach())}
+        logs = {"diffusion_loss": float(loss.detach())}
+        if self.gripper_head is not None:
+            gripper_loss = self.gripper_head.loss(cond, batch["action"][..., -1])
+            loss = loss + gripper_loss
+            logs["gripper_loss"] = float(gripper_loss.detach())
+        return loss, logs
 
     # ------------------------------------------------------------ inference
     @torch.no_grad()
@@ -87,4 +98,6 @@ class DiffusionPolicy(Policy):
         chunk = self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0]
         actions = action10_to_action8(chunk.double().numpy())
         actions[:, 7] = np.clip(actions[:, 7], *GRIPPER_WIDTH_RANGE)
+        if self.gripper_head is not None:  # the gripper level from its classifier, not the diffusion's width
+            actions[:, 7] = self.gripper_head.widths(cond)[0].double().numpy()
         return Chunk(actions)
