@@ -9,7 +9,6 @@ PLAN_FREQ = 6  # f_s, Hz: the Slow planner
 CONTROL_DT = 1.0 / CONTROL_FREQ  # s, one control period
 ACTION_DIM = 8  # env action a_t: position (3) + quaternion xyzw (4) + gripper width (1)
 POLICY_ACTION_DIM = 10  # policy action space: position (3) + rot6d (6) + gripper width (1)
-PROPRIO_DIM = 10  # s_t: TCP position (3) + rot6d (6) + gripper width (1)
 GRIPPER_WIDTH_RANGE = (0.0, 0.10)  # m, finger opening of the Grav-like gripper
 WRENCH_WINDOW = 36  # H_w: wrench-history length in control steps (1.5 s)
 SIGNAL_KEYS = ("wrench", "tcp_pose", "gripper_width")  # the per-step signals every labeller reads

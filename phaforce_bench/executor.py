@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from phaforce_bench.constants import CONTROL_FREQ, PLAN_FREQ
 from phaforce_bench.data import obs_from_history, snap_to_levels
 from phaforce_bench.fast import DEFAULT_LEAK, ResidualIntegrator
 from phaforce_bench.policy.base import Chunk
@@ -32,8 +33,8 @@ from phaforce_bench.rollout import rollout
 
 @dataclass
 class ExecutorConfig:
-    control_freq: int = 24  # f_c
-    plan_freq: int = 6  # f_s
+    control_freq: int = CONTROL_FREQ  # f_c
+    plan_freq: int = PLAN_FREQ  # f_s
     latency_steps: int = 3  # L: planner latency in control steps, discarded from each fresh chunk
     leak: float = DEFAULT_LEAK  # lambda of the Fast offset integrator
 

@@ -23,6 +23,8 @@ from typing import Any, ClassVar, Optional
 import numpy as np
 from torch import nn
 
+from phaforce_bench.constants import POLICY_ACTION_DIM, WRENCH_WINDOW
+
 
 @dataclass
 class PolicyConfig:
@@ -38,8 +40,8 @@ class PolicyConfig:
     # TaskSpec.gripper_levels: targets and executed commands snapped to the nearest level).
     gripper_command: str = "width"
     horizon: int = 16  # H_a, action chunk in control steps
-    wrench_window: int = 36  # H_w
-    action_dim: int = 10  # xyz + 6D rotation + width
+    wrench_window: int = WRENCH_WINDOW  # H_w
+    action_dim: int = POLICY_ACTION_DIM  # xyz + 6D rotation + width
     d_model: int = 1536  # d: 3 views x 512 (the state encoder produces the same size)
     unet_down_dims: tuple = (256, 512, 1024)
     diffusion_train_steps: int = 100
