@@ -3,8 +3,11 @@
 # 20 evaluation trials per task (seeds 1000-1019, disjoint from the demonstration seeds).
 # Each task's declaration says which task's demonstrations train its policy (TaskSpec.train_task:
 # Wipe-OOD is evaluated with the policy trained on wipe-id demonstrations, the paper's protocol).
-# Resumable: a finished run is skipped, an interrupted one resumes.
-# Usage: bash benchmarks/dp_baselines.sh METHOD [TASK ...]   (run dp and dp_force in two shells: one core each)
+# With CURVES=1 the checkpoints the profile keeps along the way (policy_step<N>.pt) are evaluated too,
+# into results/learning/ (the learning curves: benchmarks/plot_learning_curves.py).
+# Resumable: a finished run or evaluation is skipped, an interrupted training run resumes.
+# Usage: [CURVES=1] bash benchmarks/dp_baselines.sh METHOD [TASK ...]
+#   (two shells at a time, one core each, on disjoint tasks: two runs of one task would race)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 method=$1; shift
@@ -19,6 +22,15 @@ for task in $tasks; do
   else phaforce-bench train --method "$method" --task "$demo" --data "data/$demo.hdf5" --profile cpu --out "$out"
   fi
   touch "$out/done"
-  [ -f "results/eval_${method}_${task}.summary.json" ] && continue
-  phaforce-bench eval --checkpoint "$out/policy.pt" --task "$task" --trials 20 --seed 1000 --out "results/eval_${method}_${task}.jsonl"
+  [ -f "results/eval_${method}_${task}.summary.json" ] ||
+    phaforce-bench eval --checkpoint "$out/policy.pt" --task "$task" --trials 20 --seed 1000 --out "results/eval_${method}_${task}.jsonl"
+  [ "${CURVES:-0}" = 1 ] || continue
+  mkdir -p results/learning
+  for ckpt in "$out"/policy_step*.pt; do
+    [ -f "$ckpt" ] || continue
+    step=${ckpt##*policy_step}; step=${step%.pt}
+    jsonl=results/learning/curve_${method}_${task}_step${step}.jsonl
+    [ -f "${jsonl%.jsonl}.summary.json" ] ||
+      phaforce-bench eval --checkpoint "$ckpt" --task "$task" --trials 20 --seed 1000 --out "$jsonl"
+  done
 done

@@ -91,6 +91,7 @@ def _cmd_train(args):
     from phaforce_bench.train import train_method
 
     check_writable(Path(args.out) / "policy.pt", "--out")
+    _run_imports(args)
     overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
     overrides.update(dict(args.set))
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
@@ -105,6 +106,7 @@ def _cmd_eval(args):
     from phaforce_bench.policy import load_policy
     from phaforce_bench.registry import get_task
 
+    _run_imports(args)
     spec = get_task(args.task)
     jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
     check_writable(jsonl, "--out")
@@ -131,13 +133,24 @@ def _cmd_methods(args):
         print(f"| {name} | `{cls.__module__}.{cls.__qualname__}` | {METHODS.reference(name) or 'register_method (this process)'} |")
 
 
-def _cmd_collect(args):
-    from phaforce_bench.collect import collect
-
+def _run_imports(args):
+    """The --import modules, imported before the command resolves a task or method name."""
     if args.imports:
         sys.path.insert(0, os.getcwd())  # like `python -m`: modules of the current checkout
     for module in args.imports:
         importlib.import_module(module)
+
+
+def _add_import_option(p):
+    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="import MODULE first: a convenience for tasks or methods registered by unpackaged "
+                        "code (packaged ones are found by their entry points)")
+
+
+def _cmd_collect(args):
+    from phaforce_bench.collect import collect
+
+    _run_imports(args)
     overrides = {"camera_size": args.camera_size} if args.obs == "image" else {}
     collect(args.task, args.episodes, args.out, obs_mode=args.obs, seed=args.seed, workers=args.workers,
             keep_failures=args.keep_failures, env_overrides=overrides, imports=args.imports)
@@ -211,9 +224,7 @@ def build_parser():
     p.add_argument("--workers", type=count, default=1, help="spawned worker processes")
     p.add_argument("--keep-failures", action="store_true", help="keep episodes 0..N-1 whatever their outcome")
     p.add_argument("--camera-size", type=_int_at_least(8), default=84, help="image size in image mode")
-    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
-                   help="import MODULE first: a convenience for tasks registered by unpackaged code "
-                        "(packaged tasks are found by their entry points)")
+    _add_import_option(p)
     p.set_defaults(func=_cmd_collect)
 
     p = sub.add_parser("train", help="train a method on a collected dataset")
@@ -228,6 +239,7 @@ def build_parser():
                    help="override one config field on top of the profile (VALUE as JSON, else a string), "
                         "e.g. --set gripper_obs=none --set train_steps=3000")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
+    _add_import_option(p)
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("eval", help="evaluate a checkpoint through the slow-fast executor")
@@ -238,6 +250,7 @@ def build_parser():
     p.add_argument("--latency", type=seed, default=3, help="simulated planner latency L in control steps")
     p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
+    _add_import_option(p)
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("validity", help="benchmark validity: expert success, force being necessary (BENCHMARKS.md)")

@@ -581,9 +581,16 @@ class ContactRichEnv(ManipulationEnv):
         """The perceived object state as a dict (what experts and the state observation use)."""
         return self._perceived_object_state()
 
+    def _unobserved_state_keys(self):
+        """Keys of the perceived state that the expert may use but the `object_state` observation leaves out
+        (what a camera estimates too coarsely to give a policy; none in the base scene)."""
+        return ()
+
     def object_state(self):
         """The perceived object state flattened to one vector (the `object_state` observation)."""
-        parts = [np.atleast_1d(np.asarray(v, dtype=np.float64)).ravel() for v in self._perceived_object_state().values()]
+        hidden = self._unobserved_state_keys()
+        parts = [np.atleast_1d(np.asarray(v, dtype=np.float64)).ravel()
+                 for k, v in self._perceived_object_state().items() if k not in hidden]
         return np.concatenate(parts) if parts else np.zeros(0)
 
     def set_arm_to_tcp_pose(self, pos, quat, iterations=200, tol=1e-5):

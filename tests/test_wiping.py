@@ -106,17 +106,37 @@ def test_bad_env_arguments_are_rejected_with_clear_errors():
             make(erase_force_threshold=bad)
 
 
-def test_the_perceived_state_is_poses_only_with_one_error_per_episode(id_env):
+def _board_pos(perceived):
+    return np.concatenate((perceived["board_xy"], perceived["board_height"]))
+
+
+def test_the_perceived_state_is_poses_and_the_erased_fraction_with_one_error_per_episode(id_env):
     id_env.reset(seed=SEED)
     perceived = id_env.perceived_state()
-    assert list(perceived) == ["sponge_pos", "sponge_yaw", "board_pos", "board_yaw"]
+    assert list(perceived) == ["sponge_pos", "sponge_yaw", "board_xy", "board_height", "board_yaw", "erased_fraction"]
     geometry = id_env.task_geometry()
-    err = perceived["board_pos"] - np.array(geometry["board_pos"])
+    err = _board_pos(perceived) - np.array(geometry["board_pos"])
     assert 0 < np.linalg.norm(err) < 0.02
     run(id_env, hold_action(id_env, 0.08), 3)
-    np.testing.assert_allclose(id_env.perceived_state()["board_pos"] - geometry["board_pos"], err)  # drawn once
+    np.testing.assert_allclose(_board_pos(id_env.perceived_state()) - geometry["board_pos"], err)  # drawn once
     id_env.reset(seed=SEED + 1)
-    assert not np.allclose(id_env.perceived_state()["board_pos"], perceived["board_pos"])
+    assert not np.allclose(_board_pos(id_env.perceived_state()), _board_pos(perceived))
+
+
+def test_the_state_observation_shows_the_erased_fraction_and_leaves_out_the_board_height(id_env):
+    obs = id_env.reset(seed=SEED)
+    perceived = id_env.perceived_state()
+    seen = np.concatenate([np.ravel(perceived[k]) for k in perceived if k != "board_height"])
+    np.testing.assert_allclose(obs["object_state"], seen)
+    assert obs["object_state"][-1] == 0.0
+    id_env.erased[:12] = True  # what the cameras would show: a quarter of the cells gone
+    assert id_env.object_state()[-1] == 0.25
+    with_height = make("Wiping", observe_board_height=True)
+    try:
+        obs = with_height.reset(seed=SEED)
+        np.testing.assert_allclose(obs["object_state"][5:8], _board_pos(with_height.perceived_state()))
+    finally:
+        with_height.close()
 
 
 def test_wiping_ood_raises_the_board_3cm_and_changes_nothing_else(id_env, ood_env):
@@ -129,10 +149,10 @@ def test_wiping_ood_raises_the_board_3cm_and_changes_nothing_else(id_env, ood_en
             assert g_id[key] == g_ood[key], key
     assert g_id["board_pos"][:2] == g_ood["board_pos"][:2]
     p_id, p_ood = id_env.perceived_state(), ood_env.perceived_state()  # same draws, same errors
-    np.testing.assert_allclose(p_ood["board_pos"] - p_id["board_pos"], [0, 0, OOD_BOARD_RAISE], atol=1e-12)
-    for key in ("sponge_pos", "sponge_yaw", "board_yaw"):
+    np.testing.assert_allclose(_board_pos(p_ood) - _board_pos(p_id), [0, 0, OOD_BOARD_RAISE], atol=1e-12)
+    for key in ("sponge_pos", "sponge_yaw", "board_xy", "board_yaw", "erased_fraction"):
         np.testing.assert_array_equal(p_id[key], p_ood[key])
-    for key in ("tcp_pose", "gripper_width", "wrench"):
+    for key in ("tcp_pose", "gripper_width", "wrench", "object_state"):  # the raise is not observed
         np.testing.assert_array_equal(id_obs[key], ood_obs[key])
 
 

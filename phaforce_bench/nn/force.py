@@ -29,7 +29,9 @@ class StepNorm(nn.LayerNorm):
     and leak future samples into past tokens."""
 
     def forward(self, x):
-        return super().forward(x.transpose(1, 2)).transpose(1, 2)
+        # contiguous(): Mish's backward on the transposed (strided) layout is ~10x slower on a CPU; this
+        # halves the TCN's training step (BENCHMARKS.md, "Cost").
+        return super().forward(x.transpose(1, 2)).transpose(1, 2).contiguous()
 
 
 class TemporalBlock(nn.Module):

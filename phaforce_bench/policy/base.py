@@ -34,8 +34,11 @@ class PolicyConfig:
     obs_mode: str = "image"  # "image" (three views) or "state" (perceived object state)
     cameras: tuple = ("wrist", "left", "right")
     n_obs_steps: int = 2  # observation frames conditioning the planner
-    # What the planner's proprio s_t says of the gripper: "width" (its measured opening) or "none".
-    gripper_obs: str = "width"
+    # What the planner's proprio s_t says of the gripper: "none" or "width" (its measured opening). The
+    # paper leaves s_t's content open; seen, the width feeds the planner's own gripper errors back (a width
+    # a few mm below open only ever means "closing" in the demonstrations) and DP closes in mid-air: drawer
+    # 0/20 with it, 17/20 without (BENCHMARKS.md, "Learning study").
+    gripper_obs: str = "none"
     # How the gripper is commanded: "width" (any opening) or "levels" (the task's declared
     # TaskSpec.gripper_levels: targets and executed commands snapped to the nearest level).
     gripper_command: str = "width"
@@ -86,9 +89,12 @@ PROFILES = {
     "paper": {},  # image obs, paper hyperparameters: for a GPU
     # U-Net widths: DP's up path never uses the full-resolution skip, so the half-resolution width
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
-    # cpu: a few minutes per method and task on 2 cores (measured: BENCHMARKS.md).
+    # cpu: the learning study's recipe, ~12 min (DP) to ~22 min (DP force-concat) per task on one core;
+    # 6000 steps (~10-20 epochs of 80 demos), where the drawer's validation loss flattens; the 1500- and
+    # 3000-step checkpoints are kept for the learning curves (BENCHMARKS.md, "Learning study").
     "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
-            "batch_size": 64, "train_steps": 1500, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
+            "batch_size": 64, "train_steps": 6000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250,
+            "keep_checkpoints": (1500, 3000)},
     "quick": {"obs_mode": "state", "d_model": 64, "unet_down_dims": (48, 96, 192), "batch_size": 32,
               "train_steps": 600, "warmup_steps": 50, "lr": 3e-4, "checkpoint_every": 200},
     "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "batch_size": 8,

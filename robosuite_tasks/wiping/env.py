@@ -56,6 +56,12 @@ class Wiping(ContactRichEnv):
     +-10 deg; one perception error per episode for each object (sigma 2.5 mm, 2 deg). `board_raise` lifts
     the board on a riser (WipingOOD: 3 cm) and changes nothing else: the same seed draws the same poses.
 
+    Observation (state mode): the perceived sponge pose, the board's x-y and yaw, and the fraction of cells
+    erased, which the cameras show in image mode. The board's height is left out (it is perceived, and the
+    expert uses it): the state-mode analogue of a camera that sees where the board is far better than how
+    high, so on WipingOOD the policy meets the paper's condition, a board 3 cm higher than its learned
+    heights. Measured against a policy that sees the height: BENCHMARKS.md, "Wipe-OOD".
+
     Success: at least half of the cells are erased, the sponge is still held and it has been lifted clear
     of the board (the wipe is over). Wiping score: 1 with >= 95 % of the cells erased, 0.5 with >= 50 %,
     else 0 (the paper's full / partial / none).
@@ -63,10 +69,14 @@ class Wiping(ContactRichEnv):
     Args:
         board_raise: height (m, in [0, 0.1]) of the riser under the board; 0 is the demonstration height.
         erase_force_threshold: sponge-board normal force (N, > 0) above which covered cells are erased.
+        observe_board_height: put the perceived board height in the state observation (default: left out;
+            see `_perceived_object_state`).
         **kwargs: ContactRichEnv arguments (obs_mode, stiffness, horizon, ...).
     """
 
-    def __init__(self, board_raise=0.0, erase_force_threshold=ERASE_FORCE_THRESHOLD, horizon=HORIZON, **kwargs):
+    def __init__(self, board_raise=0.0, erase_force_threshold=ERASE_FORCE_THRESHOLD, observe_board_height=False,
+                 horizon=HORIZON, **kwargs):
+        self.observe_board_height = bool(observe_board_height)
         self.board_raise = check_number("board_raise", board_raise, 0.0, MAX_BOARD_RAISE, "m")
         self.erase_force_threshold = check_number("erase_force_threshold", erase_force_threshold, 0.0, np.inf, "N",
                                                   lo_open=True, hi_open=True)
@@ -182,12 +192,19 @@ class Wiping(ContactRichEnv):
 
     # ------------------------------------------------------- perception, geometry
     def _perceived_object_state(self):
-        """Sponge and board poses as a camera would estimate them: position (3) + yaw (cos, sin) each.
+        """Sponge and board poses as a camera would estimate them, and how much of the board is wiped.
 
-        The board's z is included (a camera sees the board roughly, here within the 2.5 mm perception error):
-        the OOD shift still bites, since a policy trained at the demonstration height has only seen
-        z ~ 0.81, and its nominal trajectory replayed 3 cm higher aims K_z x 3 cm = 30 N deeper. No hidden quantity
-        (friction, contact softness, masses) is given; which cells are erased is seen only in the images.
+        Poses: position (sponge: 3; board: x-y 2 and top height 1) + yaw (cos, sin), with this episode's
+        perception error. `erased_fraction` is the share of cells the cameras see erased (robosuite's Wipe
+        observes its `proportion_wiped` the same way): without it a state-mode policy cannot tell that the
+        wipe is over, and the demonstrations lift the sponge only then (the learning study, BENCHMARKS.md).
+
+        The board's height is perceived (the expert aims its probing descent with it) but is not part of the
+        `object_state` observation unless `observe_board_height`: a camera estimates a height far more
+        coarsely than x-y, the demonstrations hold it constant (the perception error only), and a policy
+        that sees it meets the raised board as a ~5-sigma input (measured: BENCHMARKS.md, Wipe-OOD). Hidden,
+        the policy meets Wipe-OOD as the paper's vision policy does: its learned heights are 3 cm too deep.
+        No hidden quantity (friction, contact softness, masses) is given.
         """
         d = self.sim.data
         sponge_pos = d.body_xpos[self.sponge_body_id] + self._sponge_error[0]
@@ -199,9 +216,14 @@ class Wiping(ContactRichEnv):
         return OrderedDict(
             sponge_pos=sponge_pos,
             sponge_yaw=np.array((np.cos(sponge_yaw), np.sin(sponge_yaw))),
-            board_pos=board_pos,
+            board_xy=board_pos[:2],
+            board_height=board_pos[2:],
             board_yaw=np.array((np.cos(board_yaw), np.sin(board_yaw))),
+            erased_fraction=np.array((np.mean(self.erased),)),
         )
+
+    def _unobserved_state_keys(self):
+        return () if self.observe_board_height else ("board_height",)
 
     def task_geometry(self):
         geometry = super().task_geometry()

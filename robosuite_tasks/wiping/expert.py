@@ -67,7 +67,7 @@ class WipingExpert(ScriptedExpert):
         self._board(perceived)
 
     def _board(self, perceived):
-        self.board_pos = np.array(perceived["board_pos"])
+        self.board_pos = np.array((*perceived["board_xy"], *perceived["board_height"]))
         self.board_yaw = _angle(perceived["board_yaw"])
         c, s = np.cos(self.board_yaw), np.sin(self.board_yaw)
         self.board_rot = np.array([[c, -s], [s, c]])

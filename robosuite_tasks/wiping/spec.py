@@ -32,6 +32,8 @@ WIPE_ID = TaskSpec(
     metrics=WIPING_METRICS,
     episode_metrics=wiping_metrics,
     gym_id="Wiping-v0",
+    # 2: the state observation gained erased_fraction and lost the board's height (issue 9).
+    version="2",
     description="pick a sponge and wipe a marked board region at a regulated normal force",
 )
 
