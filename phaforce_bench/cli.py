@@ -111,6 +111,8 @@ def _cmd_eval(args):
     jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
     check_writable(jsonl, "--out")
     policy, meta = load_policy(args.checkpoint, task=spec)  # refuses a task with other phases
+    if args.inference_steps is not None:
+        policy.set_inference_steps(args.inference_steps)
     header = {k: v for k, v in _record(args, None).items() if k != "results"}
     evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
@@ -248,6 +250,8 @@ def build_parser():
     p.add_argument("--trials", type=count, default=20)
     p.add_argument("--seed", type=seed, default=0, help="trial i uses seed S + i")
     p.add_argument("--latency", type=seed, default=3, help="simulated planner latency L in control steps")
+    p.add_argument("--inference-steps", type=count, help="DDIM steps per planning call (default: the config's, "
+                                                           "the paper's 10)")
     p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
     _add_import_option(p)

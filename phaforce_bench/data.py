@@ -48,6 +48,13 @@ PHASE_OFFSET = 3  # delta, the paper's default
 GRIPPER_OBS = ("width", "none")  # what s_t says of the gripper: its measured opening, or nothing
 
 
+def proprio_dim(gripper_obs):
+    """Size of s_t: position (3) + rot6d (6) [+ width (1)]."""
+    if gripper_obs not in GRIPPER_OBS:
+        raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
+    return 9 + (gripper_obs == "width")
+
+
 def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width"):
     """s_t = position + rot6d(quaternion) [+ width].  tcp_pose (..., 7), gripper_width (..., 1) -> (..., 10)
     float32, or (..., 9) with gripper_obs="none" (the planner does not see its own gripper)."""

@@ -61,6 +61,7 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None):
         "code_version": code_version(),
         "obs_mode": policy.config.obs_mode,
         "executor": dataclasses.asdict(executor_config),
+        "inference_steps": sorted({head.inference_steps for head in policy.diffusion_heads()}),  # DDIM steps
     }
     record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
     return record

@@ -14,7 +14,7 @@ from phaforce_bench.policy import apply_profile, save_policy
 from phaforce_bench.registry import get_task
 from tests import reach_task, tiny_task  # noqa: F401  (register table-reach and table-press)
 
-SHAPES = {"wrench_hist": (36, 6), "proprio": (10,), "object_state": (3,)}
+SHAPES = {"wrench_hist": (36, 6), "proprio": (9,), "object_state": (3,)}  # s_t without the width (the default)
 
 
 def run(argv, capsys):
@@ -28,7 +28,7 @@ def untrained_checkpoint(path, task):
     near_start = np.array([0.15, 0.0, 0.9, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0])
     actions = near_start + 0.005 * np.random.default_rng(0).uniform(0, 1, size=(50, 10))
     policy.fit_normalizer({"action": actions,
-                           "proprio": np.zeros((50, 10)), "wrench": np.zeros((50, 6)),
+                           "proprio": np.zeros((50, 9)), "wrench": np.zeros((50, 6)),
                            "object_state": np.zeros((50, 3))})
     save_policy(policy, path)
     return path
@@ -167,3 +167,12 @@ def test_a_config_override_of_an_unknown_field_or_a_bad_value_exits_2_naming_it(
     code, err = run(["train", "--method", "dp", "--task", "table-press", "--data", str(data), "--out", str(tmp_path / "r"),
                      "--set", "no_such_field=3"], capsys)
     assert code == 2 and "no_such_field" in err
+
+
+def test_a_proprio_shape_that_disagrees_with_gripper_obs_is_refused_naming_both():
+    config = apply_profile(DPConfig(), "smoke")  # gripper_obs="none": s_t is 9-D
+    with pytest.raises(ValueError, match=r"shapes\['proprio'\]=\(10,\): expected \(9,\) with gripper_obs='none'"):
+        DiffusionPolicy(config, {**SHAPES, "proprio": (10,)})
+    from dataclasses import replace
+    with pytest.raises(ValueError, match=r"expected \(10,\) with gripper_obs='width'"):
+        DiffusionPolicy(replace(config, gripper_obs="width"), SHAPES)

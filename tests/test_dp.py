@@ -184,3 +184,17 @@ def test_the_gripper_head_commands_only_the_tasks_levels_and_adds_its_cross_entr
     assert logs["gripper_loss"] > 0 and "diffusion_loss" in logs
     widths = np.asarray(policy.eval().plan(obs_seq(), generator=torch.Generator().manual_seed(0)))[:, 7]
     assert set(np.round(widths, 6)) <= {0.08, 0.0}
+
+
+def test_the_ddim_step_count_is_an_evaluation_choice_that_changes_the_sampling():
+    policy = make(DiffusionPolicy, DPConfig).eval().optimize_for_inference()
+    ten = policy.plan(obs_seq(), generator=torch.Generator().manual_seed(5)).actions
+    assert [h.inference_steps for h in policy.diffusion_heads()] == [10]  # the paper's DDIM 100/10
+    policy.set_inference_steps(100)
+    hundred = policy.plan(obs_seq(), generator=torch.Generator().manual_seed(5)).actions
+    assert [h.inference_steps for h in policy.diffusion_heads()] == [100] and not np.allclose(ten, hundred)
+    policy.set_inference_steps(10)  # back: the same chunk as before
+    np.testing.assert_array_equal(policy.plan(obs_seq(), generator=torch.Generator().manual_seed(5)).actions, ten)
+    for bad in (0, 101, 2.5, True):
+        with pytest.raises(ValueError, match="inference steps"):
+            policy.set_inference_steps(bad)

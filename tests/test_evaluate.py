@@ -18,7 +18,7 @@ class HoverPolicy(Policy):
     name = "test-hover"
 
     def __init__(self):
-        super().__init__(PolicyConfig(obs_mode="state"), {})
+        super().__init__(PolicyConfig(obs_mode="state", gripper_obs="width"), {})  # s_t[9]: the width
 
     def plan(self, obs_seq):
         pose = obs_seq["proprio"][-1]

@@ -24,7 +24,7 @@ class ChunkPolicy(Policy):
 
     def plan(self, obs_seq):
         pose = obs_seq["proprio"][-1]
-        assert obs_seq["proprio"].shape == (2, 10) and obs_seq["wrench_hist"].shape == (2, 36, 6)
+        assert obs_seq["proprio"].shape == (2, 9) and obs_seq["wrench_hist"].shape == (2, 36, 6)  # no width
         chunk = np.tile(np.array([*pose[:3], 1.0, 0.0, 0.0, 0.0, 0.0]), (16, 1))
         chunk[:, 0] += 1e-4 * np.arange(16)  # each index is distinguishable
         self.chunks.append(chunk)

@@ -189,9 +189,16 @@ class Policy(nn.Module):
         task: the TaskSpec the policy is for (its phases, subspaces B_k and teachers); the checkpoint
         records it, and load_policy refuses a task with other phases."""
         super().__init__()
+        from phaforce_bench.data import proprio_dim
+
         self.config = config
         self.shapes = {k: tuple(v) for k, v in shapes.items()}
         self.task = task
+        want = (proprio_dim(config.gripper_obs),)
+        if "proprio" in self.shapes and self.shapes["proprio"] != want:
+            raise ValueError(f"shapes['proprio']={self.shapes['proprio']}: expected {want} with gripper_obs="
+                             f"{config.gripper_obs!r} (s_t = position 3 + rot6d 6"
+                             f"{' + width 1' if config.gripper_obs == 'width' else ', no width'})")
 
     @classmethod
     def dataset_options(cls, config):
@@ -223,6 +230,23 @@ class Policy(nn.Module):
         for module in self.modules():
             if isinstance(module, FrozenInference):
                 module.optimize_for_inference(enabled)
+        return self
+
+    def diffusion_heads(self):
+        from phaforce_bench.nn.diffusion import DiffusionHead
+
+        return [m for m in self.modules() if isinstance(m, DiffusionHead)]
+
+    def set_inference_steps(self, steps):
+        """Sample with `steps` DDIM steps in every diffusion head (an evaluation-time choice: the
+        training schedule is unchanged). The run record names the count used."""
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ValueError(f"inference steps={steps!r}: expected an integer >= 1")
+        for head in self.diffusion_heads():
+            if steps > head.scheduler.config.num_train_timesteps:
+                raise ValueError(f"inference steps={steps}: at most the {head.scheduler.config.num_train_timesteps} "
+                                 f"training timesteps")
+            head.inference_steps = steps
         return self
 
     def loss(self, batch):
