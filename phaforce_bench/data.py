@@ -45,28 +45,36 @@ CONTACT_FUTURE_WINDOW = 8  # K_f, the paper's default
 PHASE_OFFSET = 3  # delta, the paper's default
 
 
-GRIPPER_OBS = ("width", "none")  # what s_t says of the gripper: its measured opening, or nothing
+# What s_t says of the gripper: its measured opening, nothing, or one bit, "holding" (the measured width
+# below the task's TaskSpec.gripper_held_below).
+GRIPPER_OBS = ("width", "none", "binary")
 
 
 def proprio_dim(gripper_obs):
     """Size of s_t: position (3) + rot6d (6) [+ width (1)]."""
     if gripper_obs not in GRIPPER_OBS:
         raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
-    return 9 + (gripper_obs == "width")
+    return 9 + (gripper_obs != "none")
 
 
-def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width"):
-    """s_t = position + rot6d(quaternion) [+ width].  tcp_pose (..., 7), gripper_width (..., 1) -> (..., 10)
-    float32, or (..., 9) with gripper_obs="none" (the planner does not see its own gripper)."""
+def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=None):
+    """s_t = position + rot6d(quaternion) [+ width | + holding].  tcp_pose (..., 7), gripper_width (..., 1) ->
+    (..., 10) float32, (..., 9) with gripper_obs="none" (the planner does not see its own gripper), or
+    (..., 10) with gripper_obs="binary": 1.0 where the width is below `held_below` (m), else 0.0."""
     if gripper_obs not in GRIPPER_OBS:
         raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
+    if gripper_obs == "binary" and not (held_below and held_below > 0):
+        raise ValueError(f"gripper_obs='binary' needs the task's held-width threshold (TaskSpec.gripper_held_below, "
+                         f"m > 0); got {held_below!r}")
     tcp_pose = np.asarray(tcp_pose, dtype=np.float64)
     width = np.asarray(gripper_width, dtype=np.float64)
     if tcp_pose.shape[-1] != 7:
         raise ValueError(f"tcp_pose has shape {tcp_pose.shape}: expected (..., 7) = position (3) + quaternion xyzw (4)")
     if width.shape[-1:] != (1,):
         width = width[..., None]  # a scalar width per step
-    parts = [tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7])] + ([width] if gripper_obs == "width" else [])
+    if gripper_obs == "binary":
+        width = (width < held_below).astype(np.float64)
+    parts = [tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7])] + ([width] if gripper_obs != "none" else [])
     return np.concatenate(parts, -1).astype(np.float32)
 
 
@@ -89,7 +97,8 @@ def _check_obs_mode(obs_mode, cameras):
         raise ValueError("obs_mode 'image' needs at least one camera")
 
 
-def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, gripper_obs="width"):
+def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, gripper_obs="width",
+                     held_below=None):
     """The dataset's "obs" dict from the last env observation dicts (oldest first), as numpy arrays.
 
     history: list of env obs dicts; fewer than n_obs_steps (episode start) -> the first is repeated,
@@ -117,7 +126,8 @@ def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, 
     out = {
         "wrench_hist": stack("wrench_hist", np.float32),
         "proprio": proprio_from_env(stack("tcp_pose", np.float64),
-                                    np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames]), gripper_obs),
+                                    np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames]), gripper_obs,
+                                    held_below),
     }
     if obs_mode == "state":
         out["object_state"] = stack("object_state", np.float32)
@@ -264,7 +274,8 @@ class SequenceDataset(torch.utils.data.Dataset):
         self._action = cat([action8_to_action10(d["actions"]) for d in loaded]).astype(np.float32)  # (N, 10)
         if self.gripper_levels:  # commanded widths as the task's declared levels (e.g. open / closed)
             self._action[:, -1] = snap_to_levels(self._action[:, -1], self.gripper_levels)
-        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"], self.gripper_obs)
+        held_below = self.task.gripper_held_below if self.task is not None else None
+        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"], self.gripper_obs, held_below)
                              for d in loaded])  # (N, 10) or (N, 9)
         self._wrench = cat([d["obs/wrench"] for d in loaded]).astype(np.float32)  # (N, 6)
         self._wrench_hist = cat([wrench_history(d["obs/wrench"], self.wrench_window)

@@ -60,7 +60,7 @@ class SlowFastActor:
         self.config = config or ExecutorConfig()
         c = policy.config
         self.obs_mode, self.cameras, self.n_obs = c.obs_mode, tuple(c.cameras), c.n_obs_steps
-        self.gripper_obs = c.gripper_obs
+        self.gripper_obs, self.held_below = c.gripper_obs, spec.gripper_held_below
         self.gripper_levels = None
         if c.gripper_command == "levels":
             if not spec.gripper_levels:
@@ -92,11 +92,14 @@ class SlowFastActor:
         index = min(self.t - self.chunk_start, len(self.chunk) - 1)  # past the chunk's end: hold its last step
         return self.chunk.actions[index], index
 
+    def _policy_obs(self, history, n_obs):
+        return obs_from_history(history, self.obs_mode, self.cameras, n_obs, self.gripper_obs, self.held_below)
+
     def act(self, obs):
         cfg = self.config
         self.history = (self.history + [obs])[-self.n_obs:]
         if self.t % cfg.replan_every == 0:  # Slow planner, f_s
-            chunk = Chunk.of(self.policy.plan(obs_from_history(self.history, self.obs_mode, self.cameras, self.n_obs, self.gripper_obs)))
+            chunk = Chunk.of(self.policy.plan(self._policy_obs(self.history, self.n_obs)))
             self.pending = (chunk, self.t)
             self.records["plan_step"].append(self.t)
         if self.pending is not None and self.t >= self.pending[1] + cfg.latency_steps:
@@ -105,8 +108,7 @@ class SlowFastActor:
         slow, index = self._slow_action()
         executed, out = slow, None
         if self.policy.has_corrector:  # Fast corrector, f_c
-            out = self.policy.correct(obs_from_history([obs], self.obs_mode, self.cameras, 1, self.gripper_obs), slow, index,
-                                      self.chunk)
+            out = self.policy.correct(self._policy_obs([obs], 1), slow, index, self.chunk)
             if out is not None and out.action is not None:
                 executed = np.asarray(out.action, dtype=np.float64)
             elif out is not None and out.delta_xi is not None:

@@ -116,6 +116,9 @@ class TaskSpec:
         version: bump when a change makes old datasets, checkpoints or results incomparable.
         gripper_levels: the gripper command levels (m) the task's expert uses (e.g. open, closed); a policy
             with gripper_command="levels" is trained on and executes only these.
+        gripper_held_below: measured gripper width (m) below which the gripper reads as holding the task's
+            object (a policy with gripper_obs="binary" sees only that bit); between the widths measured
+            holding and open in the demonstrations. 0: not declared.
     """
 
     name: str
@@ -133,6 +136,7 @@ class TaskSpec:
     train_task: str = ""
     version: str = "1"
     gripper_levels: tuple = ()
+    gripper_held_below: float = 0.0
 
     @property
     def env_name(self):

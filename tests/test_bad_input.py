@@ -162,8 +162,8 @@ def test_the_eval_record_names_method_profile_task_checkpoint_and_code(tmp_path)
 def test_a_config_override_of_an_unknown_field_or_a_bad_value_exits_2_naming_it(tmp_path, capsys):
     data = tmp_path / "none.hdf5"
     code, err = run(["train", "--method", "dp", "--task", "table-press", "--data", str(data), "--out", str(tmp_path / "r"),
-                     "--set", "gripper_obs=binary"], capsys)
-    assert code == 2 and "gripper_obs='binary'" in err
+                     "--set", "gripper_obs=bits"], capsys)
+    assert code == 2 and "gripper_obs='bits'" in err
     code, err = run(["train", "--method", "dp", "--task", "table-press", "--data", str(data), "--out", str(tmp_path / "r"),
                      "--set", "no_such_field=3"], capsys)
     assert code == 2 and "no_such_field" in err

@@ -272,8 +272,8 @@ def test_without_the_gripper_in_proprio_the_planner_sees_position_and_rot6d_only
     for t in (0, 5):  # deployment builds the same 9-D proprio
         obs = obs_from_history(seen[: t + 1], "state", n_obs_steps=2, gripper_obs="none")
         np.testing.assert_array_equal(obs["proprio"], ds[t]["obs"]["proprio"].numpy())
-    with pytest.raises(ValueError, match="gripper_obs='binary'"):
-        proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="binary")
+    with pytest.raises(ValueError, match="gripper_obs='bits'"):
+        proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="bits")
 
 
 def test_with_gripper_levels_every_width_target_is_one_of_the_declared_levels(two_demo_file):
@@ -286,3 +286,17 @@ def test_with_gripper_levels_every_width_target_is_one_of_the_declared_levels(tw
     assert set(np.unique(widths)) <= {np.float32(0.08), np.float32(0.0)}
     np.testing.assert_array_equal(widths, snap_to_levels(plain._action[:, -1], (0.08, 0.0)).astype(np.float32))
     np.testing.assert_array_equal(snapped._action[:, :9], plain._action[:, :9])  # the pose targets are untouched
+
+
+def test_the_binary_gripper_observation_is_one_bit_holding_at_the_tasks_declared_width(recorded):
+    path, _, seen = recorded
+    widths = np.array([[0.08], [0.066], [0.064], [0.0495]])
+    s = proprio_from_env(np.tile(seen[0]["tcp_pose"], (4, 1)), widths, gripper_obs="binary", held_below=0.065)
+    assert s.shape == (4, 10)
+    np.testing.assert_array_equal(s[:, 9], [0.0, 0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(s[:, :9], proprio_from_env(np.tile(seen[0]["tcp_pose"], (4, 1)), widths, "none"))
+    for bad in (None, 0.0):
+        with pytest.raises(ValueError, match="gripper_held_below"):
+            proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="binary", held_below=bad)
+    for name in ("drawer", "wipe-id", "wipe-ood", "charger", "usb"):  # every project task declares its threshold
+        assert get_task(name).gripper_held_below > 0, name

@@ -65,7 +65,7 @@ class PolicyConfig:
     profiles: ClassVar[dict] = {}
 
     def __post_init__(self):
-        for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", ("width", "none")),
+        for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", ("width", "none", "binary")),
                               ("gripper_command", ("width", "levels"))):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")
@@ -198,7 +198,7 @@ class Policy(nn.Module):
         if "proprio" in self.shapes and self.shapes["proprio"] != want:
             raise ValueError(f"shapes['proprio']={self.shapes['proprio']}: expected {want} with gripper_obs="
                              f"{config.gripper_obs!r} (s_t = position 3 + rot6d 6"
-                             f"{' + width 1' if config.gripper_obs == 'width' else ', no width'})")
+                             f"{', no width' if config.gripper_obs == 'none' else ' + gripper 1'})")
 
     @classmethod
     def dataset_options(cls, config):

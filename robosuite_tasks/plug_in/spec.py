@@ -36,6 +36,7 @@ CHARGER = TaskSpec(
     expert="robosuite_tasks.plug_in.expert:PlugInExpert",
     horizon=HORIZON,
     gripper_levels=(GRIP_COMMAND_WIDTH,),  # the plug is held closed throughout
+    gripper_held_below=0.03,  # measured: 17.9 mm on the plug throughout
     metrics=PLUG_IN_METRICS,
     episode_metrics=plug_in_metrics,
     gym_id="ChargerPlugIn-v0",

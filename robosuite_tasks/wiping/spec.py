@@ -29,6 +29,8 @@ WIPE_ID = TaskSpec(
     expert="robosuite_tasks.wiping.expert:WipingExpert",
     horizon=HORIZON,
     gripper_levels=(OPEN_WIDTH, CLOSED_WIDTH),
+    # Measured in the demonstrations: 49.5 mm closed on the 5 cm sponge, 80 mm open.
+    gripper_held_below=0.065,
     metrics=WIPING_METRICS,
     episode_metrics=wiping_metrics,
     gym_id="Wiping-v0",
