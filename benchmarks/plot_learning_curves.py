@@ -43,6 +43,10 @@ def curve(method, task, runs, results):
     if final.exists() and (run / "config.json").exists():
         points[json.loads((run / "config.json").read_text())["train_steps"]] = json.loads(final.read_text())
     losses = val_losses(run / "log.csv") if (run / "log.csv").exists() else {}
+    return _rows(points, losses), losses
+
+
+def _rows(points, losses):
     rows = []
     for step, summary in sorted(points.items()):
         r = summary["results"]
@@ -50,6 +54,14 @@ def curve(method, task, runs, results):
         rows.append({"step": step, "successes": r["successes"], "trials": r["trials"], "wilson95": r["wilson95"],
                      "val_loss": losses[near] if near is not None and abs(near - step) <= 250 else None})
     return rows
+
+
+def width_seen_curve(task, results):
+    """Part 1's learning curve of the width-seen DP (results/learning/eval_dp_<task>_step<N>.summary.json)."""
+    points = {}
+    for path in sorted((results / "learning").glob(f"eval_dp_{task}_step*.summary.json")):
+        points[int(re.search(r"_step(\d+)\.summary\.json$", path.name).group(1))] = json.loads(path.read_text())
+    return _rows(points, {})
 
 
 def main():
@@ -61,24 +73,34 @@ def main():
     ap.add_argument("--out", default="docs/learning_curves.png")
     args = ap.parse_args()
     runs, results = Path(args.runs), Path(args.results)
-    curves = {t: curve(args.method, t, runs, results) for t in args.tasks}
-    curves = {t: c for t, c in curves.items() if c}
+    curves, series = {}, {}
+    for t in args.tasks:
+        rows, losses = curve(args.method, t, runs, results)
+        if rows:
+            curves[t], series[t] = rows, losses
     if not curves:
         raise SystemExit(f"no evaluation summaries of {args.method!r} under {results}: run benchmarks/dp_baselines.sh "
                          f"with CURVES=1 first")
     fig, (ax_sr, ax_loss) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for task, rows in curves.items():
-        steps = [r["step"] for r in rows]
+    def plot_sr(rows, **kw):
         sr = [100 * r["successes"] / r["trials"] for r in rows]
         lo = [s - 100 * r["wilson95"][0] for s, r in zip(sr, rows)]
         hi = [100 * r["wilson95"][1] - s for s, r in zip(sr, rows)]
-        ax_sr.errorbar(steps, sr, yerr=[lo, hi], marker="o", capsize=3, label=task)
-        loss = [(r["step"], r["val_loss"]) for r in rows if r["val_loss"] is not None]
-        if loss and get_task(task).demo_task == task:  # wipe-ood shares wipe-id's run
-            ax_loss.plot(*zip(*loss), marker="o", label=task)
+        return ax_sr.errorbar([r["step"] for r in rows], sr, yerr=[lo, hi], capsize=3, **{"marker": "o", **kw})
+
+    compare = {}
+    for task, rows in curves.items():
+        line = plot_sr(rows, label=task)
+        if args.method == "dp" and width_seen_curve(task, results):  # part 1: the planner saw the width
+            compare[task] = width_seen_curve(task, results)
+            plot_sr(compare[task], color=line[0].get_color(), linestyle="--", marker="x", alpha=0.6,
+                    label=f"{task}, width seen (part 1)")
+        if series[task] and get_task(task).demo_task == task:  # wipe-ood shares wipe-id's run
+            ax_loss.plot(*zip(*sorted(series[task].items())), label=task)
     ax_sr.set(xlabel="training steps", ylabel="success rate (%), 20 trials", ylim=(-3, 103),
               title=f"{args.method}: success (Wilson 95 %)")
-    ax_loss.set(xlabel="training steps", ylabel="validation loss (EMA weights)", title=f"{args.method}: validation loss")
+    ax_loss.set(xlabel="training steps", ylabel="validation loss (EMA weights)", yscale="log",
+                title=f"{args.method}: validation loss")
     for ax in (ax_sr, ax_loss):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
@@ -88,7 +110,9 @@ def main():
     tmp = out.with_name(out.stem + ".partial" + out.suffix)
     fig.savefig(tmp, dpi=110)
     tmp.replace(out)  # write, then rename: a killed run leaves the old figure
-    atomic_write_text(results / "learning" / f"curves_{args.method}.json", json.dumps(curves, indent=2) + "\n")
+    record = {"success": curves, "val_loss": {t: sorted(v.items()) for t, v in series.items()},
+              "width_seen_part1": compare}
+    atomic_write_text(results / "learning" / f"curves_{args.method}.json", json.dumps(record, indent=2) + "\n")
     print(f"wrote {out} and {results / 'learning' / f'curves_{args.method}.json'}")
 
 
