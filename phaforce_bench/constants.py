@@ -14,3 +14,13 @@ WRENCH_WINDOW = 36  # H_w: wrench-history length in control steps (1.5 s)
 SIGNAL_KEYS = ("wrench", "tcp_pose", "gripper_width")  # the per-step signals every labeller reads
 DEFAULT_CAMERAS = ("wrist", "left", "right")  # public camera names, in the paper's order
 OBS_MODES = ("image", "state")
+# What the planner's proprio s_t says of the gripper: its measured opening, nothing, or one bit,
+# "holding" (the measured width below the task's TaskSpec.gripper_held_below).
+GRIPPER_OBS = ("width", "none", "binary")
+
+
+def proprio_dim(gripper_obs):
+    """Size of s_t: position (3) + rot6d (6) [+ width or the holding bit (1)]."""
+    if gripper_obs not in GRIPPER_OBS:
+        raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
+    return 9 + (gripper_obs != "none")

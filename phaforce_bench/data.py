@@ -35,7 +35,7 @@ from phaforce_bench.dataset import (
     validate_dataset,
     wrench_history,
 )
-from phaforce_bench.constants import DEFAULT_CAMERAS, OBS_MODES
+from phaforce_bench.constants import DEFAULT_CAMERAS, GRIPPER_OBS, OBS_MODES
 from phaforce_bench.geometry import action8_to_action10, quat_to_rot6d
 
 # Optional sample fields by the name a method requests them with (Policy.dataset_fields).
@@ -43,18 +43,6 @@ OPTIONAL_FIELDS = {"wrench_future": ("wrench_future",), "labels": ("contact", "p
                    "label_targets": ("contact_target", "phase_target")}
 CONTACT_FUTURE_WINDOW = 8  # K_f, the paper's default
 PHASE_OFFSET = 3  # delta, the paper's default
-
-
-# What s_t says of the gripper: its measured opening, nothing, or one bit, "holding" (the measured width
-# below the task's TaskSpec.gripper_held_below).
-GRIPPER_OBS = ("width", "none", "binary")
-
-
-def proprio_dim(gripper_obs):
-    """Size of s_t: position (3) + rot6d (6) [+ width (1)]."""
-    if gripper_obs not in GRIPPER_OBS:
-        raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
-    return 9 + (gripper_obs != "none")
 
 
 def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=None):

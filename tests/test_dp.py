@@ -14,7 +14,7 @@ from baselines.dp_force.modeling_dp_force import DiffusionPolicyForceConcat
 from phaforce_bench.geometry import action8_to_action10
 from phaforce_bench.policy import Chunk, apply_profile, load_policy, save_policy
 
-SHAPES = {"object_state": (5,), "wrench_hist": (36, 6), "proprio": (10,)}
+SHAPES = {"object_state": (5,), "wrench_hist": (36, 6), "proprio": (9,)}  # s_t without the width (default)
 
 
 def tiny_batch(b=4, seed=0):
@@ -22,7 +22,7 @@ def tiny_batch(b=4, seed=0):
     a8 = np.tile(np.array([0.1, 0.0, 0.9, 1.0, 0.0, 0.0, 0.0, 0.05]), (b, 16, 1))
     a8[..., :3] += torch.randn(b, 16, 3, generator=g).numpy() * 0.02
     return {
-        "obs": {"object_state": torch.randn(b, 2, 5, generator=g), "proprio": torch.randn(b, 2, 10, generator=g),
+        "obs": {"object_state": torch.randn(b, 2, 5, generator=g), "proprio": torch.randn(b, 2, 9, generator=g),
                 "wrench_hist": torch.randn(b, 2, 36, 6, generator=g)},
         "action": torch.as_tensor(action8_to_action10(a8), dtype=torch.float32),
     }
@@ -30,7 +30,7 @@ def tiny_batch(b=4, seed=0):
 
 def fit_on(policy, batch):
     policy.fit_normalizer({"action": batch["action"].reshape(-1, 10).numpy(),
-                           "proprio": batch["obs"]["proprio"].reshape(-1, 10).numpy(),
+                           "proprio": batch["obs"]["proprio"].reshape(-1, 9).numpy(),
                            "wrench": batch["obs"]["wrench_hist"].reshape(-1, 6).numpy(),
                            "object_state": batch["obs"]["object_state"].reshape(-1, 5).numpy()})
 

@@ -23,7 +23,7 @@ from typing import Any, ClassVar, Optional
 import numpy as np
 from torch import nn
 
-from phaforce_bench.constants import POLICY_ACTION_DIM, WRENCH_WINDOW
+from phaforce_bench.constants import GRIPPER_OBS, POLICY_ACTION_DIM, WRENCH_WINDOW, proprio_dim
 
 
 @dataclass
@@ -65,7 +65,7 @@ class PolicyConfig:
     profiles: ClassVar[dict] = {}
 
     def __post_init__(self):
-        for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", ("width", "none", "binary")),
+        for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", GRIPPER_OBS),
                               ("gripper_command", ("width", "levels"))):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")
@@ -189,8 +189,6 @@ class Policy(nn.Module):
         task: the TaskSpec the policy is for (its phases, subspaces B_k and teachers); the checkpoint
         records it, and load_policy refuses a task with other phases."""
         super().__init__()
-        from phaforce_bench.data import proprio_dim
-
         self.config = config
         self.shapes = {k: tuple(v) for k, v in shapes.items()}
         self.task = task
