@@ -89,7 +89,8 @@ PROFILES = {
     "paper": {},  # image obs, paper hyperparameters: for a GPU
     # U-Net widths: DP's up path never uses the full-resolution skip, so the half-resolution width
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
-    # cpu: the learning study's recipe, ~12 min (DP) to ~22 min (DP force-concat) per task on one core;
+    # cpu: the learning study's recipe, 16-19 min (DP) and 21-24 min (DP force-concat) per task on one
+    # core with two runs side by side;
     # 6000 steps (~10-20 epochs of 80 demos), where the drawer's validation loss flattens; the 1500- and
     # 3000-step checkpoints are kept for the learning curves (BENCHMARKS.md, "Learning study").
     "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
