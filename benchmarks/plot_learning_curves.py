@@ -91,8 +91,9 @@ def main():
     compare = {}
     for task, rows in curves.items():
         line = plot_sr(rows, label=task)
-        if args.method == "dp" and width_seen_curve(task, results):  # part 1: the planner saw the width
-            compare[task] = width_seen_curve(task, results)
+        seen = width_seen_curve(task, results) if args.method == "dp" else []  # part 1: the planner saw the width
+        if seen:
+            compare[task] = seen
             plot_sr(compare[task], color=line[0].get_color(), linestyle="--", marker="x", alpha=0.6,
                     label=f"{task}, width seen (part 1)")
         if series[task] and get_task(task).demo_task == task:  # wipe-ood shares wipe-id's run

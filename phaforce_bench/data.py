@@ -35,7 +35,7 @@ from phaforce_bench.dataset import (
     validate_dataset,
     wrench_history,
 )
-from phaforce_bench.constants import DEFAULT_CAMERAS, GRIPPER_OBS, OBS_MODES
+from phaforce_bench.constants import DEFAULT_CAMERAS, OBS_MODES, proprio_dim
 from phaforce_bench.geometry import action8_to_action10, quat_to_rot6d
 
 # Optional sample fields by the name a method requests them with (Policy.dataset_fields).
@@ -49,8 +49,7 @@ def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=No
     """s_t = position + rot6d(quaternion) [+ width | + holding].  tcp_pose (..., 7), gripper_width (..., 1) ->
     (..., 10) float32, (..., 9) with gripper_obs="none" (the planner does not see its own gripper), or
     (..., 10) with gripper_obs="binary": 1.0 where the width is below `held_below` (m), else 0.0."""
-    if gripper_obs not in GRIPPER_OBS:
-        raise ValueError(f"gripper_obs={gripper_obs!r}: expected one of {GRIPPER_OBS}")
+    proprio_dim(gripper_obs)  # the one check of the name
     if gripper_obs == "binary" and not (held_below and held_below > 0):
         raise ValueError(f"gripper_obs='binary' needs the task's held-width threshold (TaskSpec.gripper_held_below, "
                          f"m > 0); got {held_below!r}")

@@ -91,8 +91,8 @@ PROFILES = {
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
     # cpu: the learning study's recipe, 16-19 min (DP) and 21-24 min (DP force-concat) per task on one
     # core with two runs side by side;
-    # 6000 steps (~10-20 epochs of 80 demos), where the drawer's validation loss flattens; the 1500- and
-    # 3000-step checkpoints are kept for the learning curves (BENCHMARKS.md, "Learning study").
+    # 6000 steps (~10-20 epochs of 80 demos; the width-seen drawer run's validation loss flattened
+    # there); the 1500- and 3000-step checkpoints are kept for the learning curves (BENCHMARKS.md, "Learning study").
     "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
             "batch_size": 64, "train_steps": 6000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250,
             "keep_checkpoints": (1500, 3000)},
