@@ -37,8 +37,14 @@ def _cmd_perf(args):
     if args.plan:
         from phaforce_bench.perf import format_plan_latency, run_plan_latency
 
-        record = _record(args, run_plan_latency())  # threads set above
-        table = format_plan_latency(record["results"])
+        methods = tuple(args.methods or ("dp", "dp_force"))
+        record = _record(args, run_plan_latency(methods))  # threads set above
+        table = format_plan_latency(record["results"], methods)
+    elif args.corrector:
+        from phaforce_bench.perf import format_corrector_latency, run_corrector_latency
+
+        record = _record(args, run_corrector_latency())
+        table = format_corrector_latency(record["results"])
     elif args.train:
         from phaforce_bench.perf import format_train_throughput, run_train_throughput
 
@@ -118,6 +124,21 @@ def _cmd_eval(args):
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
              header=header)
     print(f"wrote {jsonl} and {summary_path(jsonl)}")
+
+
+def _cmd_plot(args):
+    from phaforce_bench.io import check_writable
+    from phaforce_bench.plots import episode_traces, plot_episode
+    from phaforce_bench.policy import load_policy
+    from phaforce_bench.registry import get_task
+
+    _run_imports(args)
+    check_writable(args.out, "--out")
+    spec = get_task(args.task)
+    policy, _ = load_policy(args.checkpoint, task=spec)
+    traces = episode_traces(policy, spec, args.seed)
+    plot_episode(traces, spec, args.out, title=f"{policy.name} on {spec.name}, seed {args.seed}:")
+    print(f"wrote {args.out}")
 
 
 def _cmd_tasks(args):
@@ -257,6 +278,14 @@ def build_parser():
     _add_import_option(p)
     p.set_defaults(func=_cmd_eval)
 
+    p = sub.add_parser("plot", help="one episode's contact probability, phase belief and F_z (the paper's force figure)")
+    p.add_argument("--checkpoint", required=True, help="a policy with a phase predictor (phaforce and its variants)")
+    p.add_argument("--task", required=True)
+    p.add_argument("--seed", type=seed, default=0, help="the episode's seed")
+    p.add_argument("--out", required=True, help="figure file (.png or .pdf)")
+    _add_import_option(p)
+    p.set_defaults(func=_cmd_plot)
+
     p = sub.add_parser("validity", help="benchmark validity: expert success, force being necessary (BENCHMARKS.md)")
     p.add_argument("--episodes", type=count, default=20)
     p.add_argument("--seed", type=seed, default=1000, help="first seed (tests use other seeds)")
@@ -271,6 +300,8 @@ def build_parser():
     p.add_argument("--out", help="also write the figures as JSON here")
     p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
     p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
+    p.add_argument("--corrector", action="store_true", help="time PhaForce's f_c calls (CAP, Fast) instead")
+    p.add_argument("--methods", nargs="*", help="--plan: the methods timed (default dp dp_force)")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
     p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")
     p.add_argument("--threads", type=count, help="torch threads for --plan / --train")

@@ -14,6 +14,10 @@ A sample is one (demo, t) pair of a collected dataset (phaforce_bench.dataset's 
     contact, phase     () int64                 ["labels"] the labeller's labels at t
     contact_target     () float32               ["label_targets"] y_t^c = OR_{i=1..K_f} contact_{t+i}
     phase_target       () int64                 ["label_targets"] y_t^phase = phase_{t+delta}
+    teacher_targets    (K, 6) float32           ["teacher_targets"] delta_xi*_{t,k}: each phase's physical-prior
+                                                teacher on the wrench at t (TaskSpec.teacher_targets)
+    action_history     (n_hist, 10) float32     ["action_history"] the commanded actions a_{t-n_hist+1..t}
+                                                (the Fast corrector's h_t^slow; frame 0 repeated before the start)
 
 Observation frames are t-n_obs+1..t (frame 0 repeated before the episode start); future windows past
 the episode end take the last step. At deployment `obs_from_history` turns the env's last observation
@@ -40,9 +44,11 @@ from phaforce_bench.geometry import action8_to_action10, quat_to_rot6d
 
 # Optional sample fields by the name a method requests them with (Policy.dataset_fields).
 OPTIONAL_FIELDS = {"wrench_future": ("wrench_future",), "labels": ("contact", "phase"),
-                   "label_targets": ("contact_target", "phase_target")}
+                   "label_targets": ("contact_target", "phase_target"), "teacher_targets": ("teacher_targets",),
+                   "action_history": ("action_history",)}
 CONTACT_FUTURE_WINDOW = 8  # K_f, the paper's default
 PHASE_OFFSET = 3  # delta, the paper's default
+ACTION_HISTORY = 4  # n_hist: steps of h_t^slow (the paper says "a short history"; 4 steps = one f_s period)
 
 
 def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=None):
@@ -155,7 +161,7 @@ class SequenceDataset(torch.utils.data.Dataset):
 
     def __init__(self, path, task=None, obs_mode="state", cameras=DEFAULT_CAMERAS, n_obs_steps=2, horizon=16,
                  wrench_window=36, contact_future_window=CONTACT_FUTURE_WINDOW, phase_offset=PHASE_OFFSET,
-                 demos=None, fields=None, gripper_obs="width", gripper_levels=None):
+                 demos=None, fields=None, gripper_obs="width", gripper_levels=None, action_history=ACTION_HISTORY):
         _check_obs_mode(obs_mode, cameras)
         fields = tuple(OPTIONAL_FIELDS) if fields is None else tuple(fields)
         unknown = sorted(set(fields) - set(OPTIONAL_FIELDS))
@@ -167,7 +173,7 @@ class SequenceDataset(torch.utils.data.Dataset):
         for name, value, low in (("n_obs_steps", n_obs_steps, 1), ("horizon", horizon, 1),
                                  ("wrench_window", wrench_window, 1),
                                  ("contact_future_window", contact_future_window, 1),
-                                 ("phase_offset", phase_offset, 0)):
+                                 ("phase_offset", phase_offset, 0), ("action_history", action_history, 1)):
             if int(value) != value or value < low:
                 raise ValueError(f"{name}={value}: expected an integer >= {low}")
         self.path = Path(path)
@@ -175,6 +181,7 @@ class SequenceDataset(torch.utils.data.Dataset):
         self.cameras = tuple(cameras) if obs_mode == "image" else ()
         self.n_obs_steps, self.horizon, self.wrench_window = n_obs_steps, horizon, wrench_window
         self.contact_future_window, self.phase_offset = contact_future_window, phase_offset  # K_f, delta
+        self.action_history = action_history  # n_hist
 
         self.metadata = read_metadata(self.path)
         self.task = self._resolve_task(task)
@@ -275,19 +282,25 @@ class SequenceDataset(torch.utils.data.Dataset):
         del self._images
         self._contact = cat([d["labels/contact"] for d in loaded]).astype(np.int64)
         self._phase = cat([d["labels/phase"] for d in loaded]).astype(np.int64)
+        if "teacher_targets" in self.fields:  # delta_xi*_{t,k} (N, K, 6), from the one task declaration
+            self._teacher_targets = np.stack([self.task.teacher_targets(w) for w in self._wrench]).astype(np.float32)
+        history_offsets = np.arange(-self.action_history + 1, 1)  # a_{t-n_hist+1..t}
         contact_target, phase_target, obs_index, action_index, action_is_pad, index = [], [], [], [], [], []
+        history_index = []
         for k, (d, start, n) in enumerate(zip(loaded, starts, lengths)):
             contact = np.asarray(d["labels/contact"]).astype(bool)
             contact_target.append(contact[_window_index(n, label_offsets)].any(1))
             phase_target.append(np.asarray(d["labels/phase"])[np.minimum(np.arange(n) + self.phase_offset, n - 1)])
             obs_index.append(start + _window_index(n, obs_offsets))
             action_index.append(start + _window_index(n, future_offsets))
+            history_index.append(start + _window_index(n, history_offsets))
             action_is_pad.append(np.arange(n)[:, None] + future_offsets[None, :] >= n)
             index.append(np.stack([np.full(n, k), np.arange(n)], 1))
         self._contact_target = cat(contact_target).astype(np.float32)  # y_t^c
         self._phase_target = cat(phase_target).astype(np.int64)  # y_t^phase
         self._obs_index = cat(obs_index)  # (N, n_obs)
         self._action_index = cat(action_index)  # (N, H_a)
+        self._history_index = cat(history_index)  # (N, n_hist)
         self._action_is_pad = cat(action_is_pad)  # (N, H_a)
         self.index = cat(index)  # (N, 2): demo position in self.demos, t
         self.lengths = dict(zip(self.demos, lengths.tolist()))
@@ -311,6 +324,10 @@ class SequenceDataset(torch.utils.data.Dataset):
         if "label_targets" in self.fields:
             sample["contact_target"] = torch.tensor(self._contact_target[i])
             sample["phase_target"] = torch.tensor(self._phase_target[i])
+        if "teacher_targets" in self.fields:
+            sample["teacher_targets"] = t(self._teacher_targets[i])
+        if "action_history" in self.fields:
+            sample["action_history"] = t(self._action[self._history_index[i]])
         return sample
 
     def shapes(self):

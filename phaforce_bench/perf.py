@@ -71,40 +71,108 @@ def format_perf(results):
     ])
 
 
-def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None, optimize=True):
-    """Median ms per Slow planning call (10 DDIM steps, batch 1) of an untrained `method` network
-    built with `profile`; optimize: the inference fast path that load_policy turns on. The median,
-    not the mean: on a shared 2-core VM a few calls are slowed by the neighbours."""
-    import torch
+PERF_TASK = "usb"  # the task a timed network is built for (its K phases; the timings hardly depend on it)
 
+
+def _untrained(method, profile, obs_mode, optimize, rng):
+    """An untrained `method` network built with `profile` (obs_mode overridden) for PERF_TASK, and random
+    observations of n_obs frames for it."""
+    from phaforce_bench.constants import proprio_dim
     from phaforce_bench.policy import apply_profile
-    from phaforce_bench.registry import method_class
+    from phaforce_bench.registry import get_task, method_class
 
-    if threads:
-        torch.set_num_threads(threads)
     cls = method_class(method)
     config = apply_profile(cls.config_class(), profile)
     if obs_mode:
         config = type(config).from_dict({**config.to_dict(), "obs_mode": obs_mode})
-    rng = np.random.default_rng(0)
-    shapes = {"wrench_hist": (config.wrench_window, 6), "proprio": (10,)}
+    shapes = {"wrench_hist": (config.wrench_window, 6), "proprio": (proprio_dim(config.gripper_obs),)}
     if config.obs_mode == "image":
         shapes.update({f"{c}_image": (84, 84, 3) for c in config.cameras})
     else:
         shapes["object_state"] = (10,)
-    policy = cls(config, shapes).eval().optimize_for_inference(optimize)
+    policy = cls(config, shapes, get_task(PERF_TASK)).eval().optimize_for_inference(optimize)
     n = config.n_obs_steps
     obs = {k: (rng.integers(0, 255, (n,) + s).astype(np.uint8) if k.endswith("_image")
                else rng.normal(size=(n,) + s).astype(np.float32)) for k, s in shapes.items()}
+    return policy, obs
+
+
+def _median_ms(call, calls, warmup=3):
+    """Median ms of `call()` (the first `warmup` calls trace and are not timed). The median, not the mean: on
+    a shared 2-core VM a few calls are slowed by the neighbours."""
+    import torch
+
     times = []
     with torch.inference_mode():
-        for _ in range(3):  # the first call traces
-            policy.plan(obs)
+        for _ in range(warmup):
+            call()
         for _ in range(calls):
             start = time.perf_counter()
-            policy.plan(obs)
+            call()
             times.append(time.perf_counter() - start)
     return 1000.0 * float(np.median(times))
+
+
+def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None, optimize=True):
+    """Median ms per Slow planning call (10 DDIM steps, batch 1) of an untrained `method` network
+    built with `profile`; optimize: the inference fast path that load_policy turns on."""
+    import torch
+
+    if threads:
+        torch.set_num_threads(threads)
+    policy, obs = _untrained(method, profile, obs_mode, optimize, np.random.default_rng(0))
+    return _median_ms(lambda: policy.plan(obs), calls)
+
+
+def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200, threads=None):
+    """Median ms per f_c call of PhaForce's CAP alone, Fast alone (on CAP's outputs) and the whole correct()
+    step, batch 1, fast path on: {"cap_ms", "fast_ms", "correct_ms"}."""
+    import torch
+
+    if threads:
+        torch.set_num_threads(threads)
+    policy, obs = _untrained(method, profile, obs_mode, True, np.random.default_rng(0))
+    one = {k: v[-1:] for k, v in obs.items()}
+    current = {k: torch.as_tensor(v)[None] if v.dtype == np.uint8 else torch.as_tensor(v)[None].float()
+               for k, v in one.items()}
+    visual, wrench, proprio = policy._frames(current)
+    contact, belief = policy.contact_and_phase(visual, wrench, proprio)
+    history = torch.zeros(1, policy.config.action_history, 10)
+    slow = np.array([0.5, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0, 0.05])
+    return {"cap_ms": _median_ms(lambda: policy.contact_and_phase(visual, wrench, proprio), calls),
+            "fast_ms": _median_ms(lambda: policy.channel_residual(wrench, proprio, current["proprio"][:, 0], history,
+                                                                  contact, belief), calls),
+            "correct_ms": _median_ms(lambda: policy.correct(one, slow, 0, None), calls)}
+
+
+CORRECTOR_CONFIGS = (("cpu", "state"), ("paper", "state"), ("cpu", "image"), ("paper", "image"))
+
+
+def run_corrector_latency(method="phaforce", threads=None, log=print):
+    results = {}
+    for profile, mode in CORRECTOR_CONFIGS:
+        for name, ms in corrector_latency(method, profile, mode, calls=50 if mode == "image" else 300,
+                                          threads=threads).items():
+            results[f"{method}_{profile}_{mode}_{name}"] = ms
+            log(f"{method}_{profile}_{mode}_{name}: {ms:.2f}")
+    return results
+
+
+def _latency_table(results, methods, configs, columns, digits):
+    """Markdown rows of {method}_{profile}_{mode}_{suffix} ms figures; columns: (suffix, header) pairs."""
+    rows = ["| network | obs | " + " | ".join(h for _, h in columns) + " |", "|---|---|" + "---|" * len(columns)]
+    for method in methods:
+        for profile, mode in configs:
+            key = f"{method}_{profile}_{mode}"
+            if f"{key}_{columns[0][0]}" in results:
+                cells = " | ".join(f"{results[f'{key}_{suffix}']:.{digits}f} ms" for suffix, _ in columns)
+                rows.append(f"| {method}, `{profile}` profile | {mode} | {cells} |")
+    return "\n".join(rows)
+
+
+def format_corrector_latency(results, method="phaforce"):
+    return _latency_table(results, (method,), CORRECTOR_CONFIGS, (("cap_ms", "CAP"), ("fast_ms", "Fast"),
+                          ("correct_ms", "correct() (CAP + Fast + routing)")), 2)
 
 
 PLAN_CONFIGS = (("cpu", "state"), ("cpu", "image"), ("paper", "state"), ("paper", "image"))
@@ -124,14 +192,8 @@ def run_plan_latency(methods=("dp", "dp_force"), threads=None, log=print):
 
 
 def format_plan_latency(results, methods=("dp", "dp_force")):
-    rows = ["| network | obs | planning call (fast path) | eager network |", "|---|---|---|---|"]
-    for method in methods:
-        for profile, mode in PLAN_CONFIGS:
-            key = f"{method}_{profile}_{mode}"
-            if f"{key}_plan_ms" in results:
-                rows.append(f"| {method}, `{profile}` profile | {mode} | {results[key + '_plan_ms']:.1f} ms "
-                            f"| {results[key + '_eager_plan_ms']:.1f} ms |")
-    return "\n".join(rows)
+    return _latency_table(results, methods, PLAN_CONFIGS, (("plan_ms", "planning call (fast path)"),
+                          ("eager_plan_ms", "eager network")), 1)
 
 
 # (profile, obs mode, training steps timed): image steps are ~100x dearer than state steps on a CPU.

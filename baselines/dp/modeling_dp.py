@@ -7,18 +7,15 @@ condition of the U-Net (Diffusion Policy's design). Actions are denoised in the 
 action space and converted to the env's 8-D absolute action.
 """
 
-import numpy as np
 import torch
-from torch import nn
 
-from phaforce_bench.constants import GRIPPER_WIDTH_RANGE
-from phaforce_bench.geometry import action10_to_action8
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
 from phaforce_bench.nn.gripper import GripperLevelHead
 from phaforce_bench.nn.normalizer import Normalizer
-from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder
+from phaforce_bench.nn.vision import make_visual_encoder
 from phaforce_bench.policy.base import Chunk, Policy
+from phaforce_bench.policy.tensors import env_actions, obs_tensors
 from baselines.dp.configuration_dp import DPConfig
 
 
@@ -29,16 +26,9 @@ class DiffusionPolicy(Policy):
     def __init__(self, config, shapes, task=None):
         super().__init__(config, shapes, task)
         c = config
-        if c.obs_mode == "image":
-            self.views = tuple(c.cameras)
-            self.visual_encoder = MultiViewEncoder(self.views)
-            # d = 512 per view; a projection only when a profile asks for another token size.
-            out = self.visual_encoder.out_dim
-            self.visual_proj = nn.Identity() if out == c.d_model else nn.Linear(out, c.d_model)
-        else:
-            self.views = ()
-            self.visual_encoder = StateEncoder(shapes["object_state"][0], c.d_model)
-            self.visual_proj = nn.Identity()
+        state_dim = shapes["object_state"][0] if c.obs_mode == "state" else None
+        self.views, self.visual_encoder, self.visual_proj = make_visual_encoder(c.obs_mode, c.cameras, state_dim,
+                                                                                c.d_model)
         # Only the pooled embedding is used here; the per-step tokens are for PhaForce's cross-attention.
         self.force_encoder = ForceEncoder(d_token=c.force_hidden, d_pooled=c.d_force, hidden=c.force_hidden) if c.use_force else None
         proprio_dim = shapes["proprio"][0]  # 10, or 9 when the planner does not see the gripper
@@ -92,12 +82,8 @@ class DiffusionPolicy(Policy):
     @torch.no_grad()
     def plan(self, obs_seq, generator=None):
         """obs_seq: dict of (n_obs, ...) numpy arrays -> Chunk of H_a absolute env actions (H_a, 8)."""
-        obs = {k: torch.as_tensor(np.asarray(v))[None] for k, v in obs_seq.items()}
-        obs = {k: v if v.dtype == torch.uint8 else v.float() for k, v in obs.items()}
-        cond = self.encode_obs(obs)
-        chunk = self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0]
-        actions = action10_to_action8(chunk.double().numpy())
-        actions[:, 7] = np.clip(actions[:, 7], *GRIPPER_WIDTH_RANGE)
+        cond = self.encode_obs(obs_tensors(obs_seq))
+        actions = env_actions(self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0])
         if self.gripper_head is not None:  # the gripper level from its classifier, not the diffusion's width
             actions[:, 7] = self.gripper_head.widths(cond)[0].double().numpy()
         return Chunk(actions)

@@ -99,3 +99,15 @@ class StateEncoder(nn.Module):
 
     def forward(self, state):
         return self.net(state)
+
+
+def make_visual_encoder(obs_mode, cameras, state_dim, d_model):
+    """The planner's visual token v_t (d) for one obs mode: (views, encoder, projection).
+
+    image: one ResNet-18 per view (512 each), projected to d only when a profile asks for another size;
+    state: an MLP over the perceived object state (views = ())."""
+    if obs_mode == "image":
+        encoder = MultiViewEncoder(tuple(cameras))
+        proj = nn.Identity() if encoder.out_dim == d_model else nn.Linear(encoder.out_dim, d_model)
+        return tuple(cameras), encoder, proj
+    return (), StateEncoder(state_dim, d_model), nn.Identity()

@@ -1,0 +1,107 @@
+"""PhaForce's modules measured on held-out demonstrations (the validation demos of the run's own 90/10 split,
+which it never trained on): does CAP anticipate, does Fast reproduce its teacher?
+
+    python benchmarks/phaforce_mechanisms.py runs/phaforce_usb data/usb.hdf5 [--out results/phaforce/...json]
+
+CAP: contact AUC of p_t^c against the future label y_t^c (OR over the next K_f steps, what it is trained on)
+and against the current contact label; phase accuracy of argmax p_t against phase_{t+delta} and against the
+current phase. Fast: the mean L1 error of delta_xi_t against the teacher target delta_xi*_t (both with CAP's
+own p_t^c, p_t, as in training), relative to the mean L1 size of the target (1.0 = no better than predicting
+zero), over all steps and over the steps where the target is not ~0; in RESIDUAL_SCALE units (corrector.py).
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from phaforce_bench.data import SequenceDataset, split_demos
+from phaforce_bench.io import atomic_write_json
+from phaforce_bench.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
+from phaforce_bench.policy import load_policy
+
+
+def auc(scores, labels):
+    """Area under the ROC curve (the Mann-Whitney statistic, ties counted half); NaN with one class only."""
+    scores, labels = np.asarray(scores, float), np.asarray(labels, bool)
+    pos, neg = labels.sum(), (~labels).sum()
+    if not pos or not neg:
+        return float("nan")
+    order = np.argsort(scores, kind="mergesort")
+    ranks = np.empty(len(scores))
+    s = scores[order]
+    i = 0
+    while i < len(s):  # average ranks over ties
+        j = i
+        while j + 1 < len(s) and s[j + 1] == s[i]:
+            j += 1
+        ranks[order[i:j + 1]] = (i + j) / 2 + 1
+        i = j + 1
+    return float((ranks[labels].sum() - pos * (pos + 1) / 2) / (pos * neg))
+
+
+@torch.no_grad()
+def measure(run, data):
+    policy, meta = load_policy(Path(run) / "policy.pt")
+    c = policy.config
+    _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.train)
+    opts = type(policy).dataset_options(c)
+    dataset = SequenceDataset(data, task=policy.task, obs_mode=c.obs_mode, cameras=c.cameras, n_obs_steps=1,
+                              horizon=c.horizon, wrench_window=c.wrench_window, gripper_obs=c.gripper_obs, demos=val,
+                              **{**opts, "fields": tuple(opts["fields"]) + ("labels",)})
+    loader = torch.utils.data.DataLoader(dataset, batch_size=512, shuffle=False)
+    rows = {k: [] for k in ("p_c", "belief", "contact", "contact_target", "phase", "phase_target", "err", "target")}
+    for batch in loader:
+        obs = batch["obs"]
+        visual, wrench, proprio = policy._frames(obs)
+        p_c, belief = policy.contact_and_phase(visual, wrench, proprio)
+        for key in ("contact", "contact_target", "phase", "phase_target"):
+            rows[key].append(batch[key].numpy())
+        rows["p_c"].append(p_c.numpy())
+        rows["belief"].append(belief.numpy())
+        if policy.fast is not None:
+            cr = policy.channel_residual(wrench, proprio, obs["proprio"][:, 0], batch["action_history"], p_c, belief)
+            delta_xi = route(cr, belief, p_c, policy.subspace_masks)
+            target = mixed_teacher(batch["teacher_targets"], belief, p_c)
+            rows["err"].append(((delta_xi - target) / RESIDUAL_SCALE).abs().numpy())
+            rows["target"].append((target / RESIDUAL_SCALE).abs().numpy())
+    r = {k: np.concatenate(v) for k, v in rows.items() if v}
+    pred = r["belief"].argmax(1)
+    out = {"run": str(run), "data": str(data), "method": policy.name, "task": policy.task.name,
+           "held_out_demos": len(val), "steps": int(len(r["p_c"])),
+           "contact_rate_future": float(r["contact_target"].mean()), "contact_rate_current": float(r["contact"].mean()),
+           "contact_auc_future": auc(r["p_c"], r["contact_target"]), "contact_auc_current": auc(r["p_c"], r["contact"]),
+           "phase_acc_future": float((pred == r["phase_target"]).mean()),
+           "phase_acc_current": float((pred == r["phase"]).mean()),
+           "phase_acc_by_phase_future": {name: float((pred[r["phase_target"] == k] == k).mean())
+                                         for k, name in enumerate(policy.task.phase_names)
+                                         if (r["phase_target"] == k).any()}}
+    if "err" in r:
+        err, target = r["err"].sum(1), r["target"].sum(1)
+        active = target > 0.05  # the target is at least 5 % of one residual unit
+        out.update({"fast_rel_l1": float(err.mean() / max(target.mean(), 1e-12)),
+                    "fast_rel_l1_active": float(err[active].mean() / max(target[active].mean(), 1e-12))
+                    if active.any() else float("nan"),
+                    "fast_active_fraction": float(active.mean()),
+                    "fast_target_mean_units": float(target.mean())})
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("run")
+    parser.add_argument("data")
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+    out = measure(args.run, args.data)
+    out["command"] = "python " + " ".join([sys.argv[0]] + (argv if argv is not None else sys.argv[1:]))
+    print(json.dumps(out, indent=1))
+    if args.out:
+        atomic_write_json(args.out, out)
+
+
+if __name__ == "__main__":
+    main()

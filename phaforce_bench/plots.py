@@ -1,0 +1,63 @@
+"""The paper's Fig. "force" for one episode: contact probability p_t^c, the phase belief p_t (stacked), F_z over
+time, and the ground-truth phase (the task's labeller on the executed episode) underneath.
+
+    phaforce-bench plot --checkpoint runs/phaforce_usb/policy.pt --task usb --seed 3 --out fig.png
+"""
+
+import numpy as np
+
+from phaforce_bench.constants import CONTROL_FREQ
+
+
+def episode_traces(policy, spec, seed, executor_config=None):
+    """Run one episode and return its per-step traces: t (s), contact_prob (T,), phase_belief (T, K), fz (T,),
+    phase (T,) ground truth, success, termination_reason."""
+    from phaforce_bench.executor import run_episode
+
+    env = spec.make_env(policy.config.obs_mode)
+    try:
+        episode, records = run_episode(env, spec, policy, seed, executor_config)
+    finally:
+        env.close()
+    n = episode.length
+    beliefs = records["phase_belief"][:n]
+    if any(b is None for b in beliefs):
+        raise ValueError(f"{policy.name} reports no phase belief (only methods with a contact-aware phase predictor "
+                         f"do): nothing to plot")
+    _, phase = spec.labeller(episode.signals, episode.geometry)
+    return {"t": np.arange(n) / CONTROL_FREQ, "contact_prob": np.asarray(records["contact_prob"][:n], float),
+            "phase_belief": np.stack(beliefs), "fz": episode.signals["wrench"][:n, 2], "phase": np.asarray(phase),
+            "success": bool(episode.success), "termination_reason": episode.termination_reason}
+
+
+def plot_episode(traces, spec, out, title=""):
+    """Write the figure (PNG/PDF by the extension of `out`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    t, k = traces["t"], spec.num_phases
+    colors = plt.get_cmap("tab10").colors[:k]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [1, 1.3, 1.3, 0.35]})
+    axes[0].plot(t, traces["contact_prob"], color="k", lw=1.2)
+    axes[0].set_ylabel("$p_t^c$")
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[1].stackplot(t, traces["phase_belief"].T, colors=colors, labels=spec.phase_names, lw=0)
+    axes[1].set_ylabel("phase belief $\\mathbf{p}_t$")
+    axes[1].set_ylim(0, 1)
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+    axes[2].plot(t, traces["fz"], color="tab:red", lw=1.0)
+    axes[2].axhline(0, color="0.7", lw=0.6)
+    axes[2].set_ylabel("$F_z$ (N)")
+    axes[3].imshow(traces["phase"][None], aspect="auto", cmap=ListedColormap(colors), vmin=-0.5, vmax=k - 0.5,
+                   extent=(t[0], t[-1] + 1 / CONTROL_FREQ, 0, 1), interpolation="nearest")
+    axes[3].set_yticks([])
+    axes[3].set_ylabel("true\nphase", rotation=0, ha="right", va="center")
+    axes[3].set_xlabel("time (s)")
+    outcome = "success" if traces["success"] else f"failure ({traces['termination_reason']})"
+    fig.suptitle(f"{title} {outcome}".strip(), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
