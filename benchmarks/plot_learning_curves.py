@@ -2,7 +2,7 @@
 """Learning curves: success rate (20 trials, Wilson 95 % interval) and validation loss against training steps.
 
 usage: python benchmarks/plot_learning_curves.py [--method dp] [--runs runs] [--out docs/learning_curves.png]
-Reads the evaluation summaries `benchmarks/dp_baselines.sh` writes (CURVES=1): results/learning/
+Reads the evaluation summaries `benchmarks/cpu_runs.sh` writes (CURVES=1): results/learning/
 curve_<method>_<task>_step<N>.summary.json for the kept checkpoints and results/eval_<method>_<task>.summary.json
 for the final one, and the validation losses of runs/<method>_<demo task>/log.csv. Writes the figure and
 results/learning/curves_<method>.json (the plotted numbers, so the figure can be checked without the runs).
@@ -79,7 +79,7 @@ def main():
         if rows:
             curves[t], series[t] = rows, losses
     if not curves:
-        raise SystemExit(f"no evaluation summaries of {args.method!r} under {results}: run benchmarks/dp_baselines.sh "
+        raise SystemExit(f"no evaluation summaries of {args.method!r} under {results}: run benchmarks/cpu_runs.sh "
                          f"with CURVES=1 first")
     fig, (ax_sr, ax_loss) = plt.subplots(1, 2, figsize=(10, 3.8))
     def plot_sr(rows, **kw):

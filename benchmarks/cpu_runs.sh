@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# DP and DP (force-concat), `cpu` profile, on every task: train on the collected state datasets, then
-# 20 evaluation trials per task (seeds 1000-1019, disjoint from the demonstration seeds).
+# One method, `cpu` profile, on every task: train on the collected state datasets, then 20 evaluation
+# trials per task (seeds 1000-1019, disjoint from the demonstration seeds).
 # Each task's declaration says which task's demonstrations train its policy (TaskSpec.train_task:
 # Wipe-OOD is evaluated with the policy trained on wipe-id demonstrations, the paper's protocol).
+# phaforce_wo_fast is not trained again: it is derived from the finished phaforce run of the same task
+# (the same CAP and Slow networks, bit for bit; benchmarks/derive_wo_fast.py).
 # With CURVES=1 the checkpoints the profile keeps along the way (policy_step<N>.pt) are evaluated too,
 # into results/learning/ (the learning curves: benchmarks/plot_learning_curves.py).
 # Resumable: a finished run or evaluation is skipped, an interrupted training run resumes.
-# Usage: [CURVES=1] bash benchmarks/dp_baselines.sh METHOD [TASK ...]
+# Usage: [CURVES=1] bash benchmarks/cpu_runs.sh METHOD [TASK ...]
 #   (two shells at a time, one core each, on disjoint tasks: two runs of one task would race)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +20,7 @@ for task in $tasks; do
   demo=$(python -c "from phaforce_bench.registry import get_task; print(get_task('$task').demo_task)")
   out=runs/${method}_${demo}
   if [ -f "$out/done" ]; then :
+  elif [ "$method" = phaforce_wo_fast ]; then python benchmarks/derive_wo_fast.py "runs/phaforce_${demo}" "$out"
   elif [ -f "$out/train_state.pt" ]; then phaforce-bench train --method "$method" --task "$demo" --data "data/$demo.hdf5" --profile cpu --out "$out" --resume
   else phaforce-bench train --method "$method" --task "$demo" --data "data/$demo.hdf5" --profile cpu --out "$out"
   fi
