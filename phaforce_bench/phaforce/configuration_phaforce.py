@@ -23,7 +23,7 @@ class PhaForceConfig(PolicyConfig):
     phase_offset: int = PHASE_OFFSET  # delta = 3
     phase_loss_weight: float = 2.0  # lambda_phi
     cap_hidden: int = 256  # the fusing MLP ("small"; width not given)
-    cap_vision_width: int = 64  # ResNet-18 base width of CAP's per-view encoders
+    cap_vision_width: int = 64  # ResNet-18 base width of CAP's per-view encoders (the cpu profile: 16, see below)
     cap_train_steps: int = 20_000  # CAP's stage (the paper gives no schedule; CAP is small, 1/5 of Slow's)
     # Slow (Sec. III-C)
     num_heads: int = 8  # H, d_k = d / H
@@ -34,15 +34,19 @@ class PhaForceConfig(PolicyConfig):
     # Fast (Sec. III-D)
     use_fast: bool = True  # False: no Fast corrector (w/o Fast)
     fast_hidden: int = 128
+    # Fast's own TCN: 32 channels keep its f_c call under 1 ms on one CPU core (128 channels: 3.7 ms, BENCHMARKS.md)
+    fast_force_hidden: int = 32
     action_history: int = ACTION_HISTORY  # steps of h_t^slow
     fast_train_steps: int = 20_000
     profiles: ClassVar[dict] = {
-        "cpu": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64,
+        # cap_vision_width 16: three width-16 ResNet-18s take 14 ms per frame on one core (width 64: 56 ms), so
+        # CAP fits the 41.7 ms control period in image mode on a CPU (BENCHMARKS.md, "PhaForce: speed").
+        "cpu": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64, "cap_vision_width": 16,
                 "cap_train_steps": 1500, "fast_train_steps": 1500},
         "quick": {"force_hidden": 32, "cap_hidden": 64, "fast_hidden": 64, "cap_train_steps": 300,
                   "fast_train_steps": 300},
-        "smoke": {"force_hidden": 16, "d_force": 32, "cap_hidden": 32, "fast_hidden": 32, "num_heads": 4,
-                  "cap_train_steps": 10, "fast_train_steps": 10},
+        "smoke": {"force_hidden": 16, "d_force": 32, "cap_hidden": 32, "fast_hidden": 32, "fast_force_hidden": 16,
+                  "num_heads": 4, "cap_train_steps": 10, "fast_train_steps": 10},
     }
 
     def __post_init__(self):

@@ -34,7 +34,7 @@ class FastCorrector(nn.Module):
     """(wrench_hist (B, H_w, 6) normalised, proprio (B, P) normalised, h_slow features (B, Dh), p^c (B,), p_t (B, K))
     -> c_t (B, 6), in metres / radians per control step."""
 
-    def __init__(self, proprio_dim, history_dim, num_phases, hidden=128, force_hidden=128, d_force=256):
+    def __init__(self, proprio_dim, history_dim, num_phases, hidden=128, force_hidden=32, d_force=256):
         super().__init__()
         self.force_encoder = ForceEncoder(d_token=force_hidden, d_pooled=d_force, hidden=force_hidden)
         self.net = nn.Sequential(nn.Linear(d_force + 6 + proprio_dim + history_dim + 1 + num_phases, hidden), nn.Mish(),

@@ -57,7 +57,7 @@ class PhaForcePolicy(Policy):
         self.fusion = DualGatedFusion(c.d_model, c.num_heads, k, orthogonal=c.fusion == "ori")
         self.head = DiffusionHead(c.action_dim, c.horizon, (c.d_model + proprio_dim) * c.n_obs_steps,
                                   tuple(c.unet_down_dims), c.diffusion_train_steps, c.diffusion_inference_steps)
-        self.fast = FastCorrector(proprio_dim, 4 * c.action_history, k, c.fast_hidden, c.force_hidden,
+        self.fast = FastCorrector(proprio_dim, 4 * c.action_history, k, c.fast_hidden, c.fast_force_hidden,
                                   c.d_force) if c.use_fast else None
         self.register_buffer("subspace_masks", torch.as_tensor(task.subspace_masks(), dtype=torch.float32),
                              persistent=False)  # m_k (K, 6): B_k = diag(m_k)
