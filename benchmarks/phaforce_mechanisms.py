@@ -8,6 +8,8 @@ and against the current contact label; phase accuracy of argmax p_t against phas
 current phase. Fast: the mean L1 error of delta_xi_t against the teacher target delta_xi*_t (both with CAP's
 own p_t^c, p_t, as in training), relative to the mean L1 size of the target (1.0 = no better than predicting
 zero), over all steps and over the steps where the target is not ~0; in RESIDUAL_SCALE units (corrector.py).
+Slow: is the force path used? The clipped alpha, the injected share alpha p^c |Delta_perp| / |v_t| of the fused
+token on contact and free-space steps, and the mean head gate g^head per true phase.
 """
 
 import argparse
@@ -21,6 +23,7 @@ import torch
 from phaforce_bench.data import SequenceDataset, split_demos
 from phaforce_bench.io import atomic_write_json
 from phaforce_bench.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
+from phaforce_bench.phaforce.fusion import ALPHA_MAX, ALPHA_MIN, orthogonal_residual
 from phaforce_bench.policy import load_policy
 
 
@@ -53,7 +56,9 @@ def measure(run, data):
                               horizon=c.horizon, wrench_window=c.wrench_window, gripper_obs=c.gripper_obs, demos=val,
                               **{**opts, "fields": tuple(opts["fields"]) + ("labels",)})
     loader = torch.utils.data.DataLoader(dataset, batch_size=512, shuffle=False)
-    rows = {k: [] for k in ("p_c", "belief", "contact", "contact_target", "phase", "phase_target", "err", "target")}
+    rows = {k: [] for k in ("p_c", "belief", "contact", "contact_target", "phase", "phase_target", "err", "target",
+                            "share", "gates")}
+    alpha = float(policy.fusion.alpha.clamp(ALPHA_MIN, ALPHA_MAX))
     for batch in loader:
         obs = batch["obs"]
         visual, wrench, proprio = policy._frames(obs)
@@ -62,6 +67,11 @@ def measure(run, data):
             rows[key].append(batch[key].numpy())
         rows["p_c"].append(p_c.numpy())
         rows["belief"].append(belief.numpy())
+        v = policy.visual_proj(policy.visual_encoder(visual))
+        delta = policy.fusion.cross_attention(v, policy.force_encoder(wrench)[0], belief)
+        injected = delta if c.fusion == "attention" else alpha * p_c[:, None] * orthogonal_residual(delta, v)
+        rows["share"].append((injected.norm(dim=-1) / v.norm(dim=-1)).numpy())
+        rows["gates"].append(policy.fusion.head_gates(belief).numpy())
         if policy.fast is not None:
             cr = policy.channel_residual(wrench, proprio, obs["proprio"][:, 0], batch["action_history"], p_c, belief)
             delta_xi = route(cr, belief, p_c, policy.subspace_masks)
@@ -78,7 +88,12 @@ def measure(run, data):
            "phase_acc_current": float((pred == r["phase"]).mean()),
            "phase_acc_by_phase_future": {name: float((pred[r["phase_target"] == k] == k).mean())
                                          for k, name in enumerate(policy.task.phase_names)
-                                         if (r["phase_target"] == k).any()}}
+                                         if (r["phase_target"] == k).any()},
+           "alpha": alpha,
+           "injected_share_contact": float(r["share"][r["contact"] == 1].mean()) if (r["contact"] == 1).any() else None,
+           "injected_share_free": float(r["share"][r["contact"] == 0].mean()) if (r["contact"] == 0).any() else None,
+           "head_gates_by_phase": {name: [round(float(g), 3) for g in r["gates"][r["phase"] == k].mean(0)]
+                                   for k, name in enumerate(policy.task.phase_names) if (r["phase"] == k).any()}}
     if "err" in r:
         err, target = r["err"].sum(1), r["target"].sum(1)
         active = target > 0.05  # the target is at least 5 % of one residual unit
