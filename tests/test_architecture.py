@@ -1,9 +1,9 @@
 """The import graph of the project's own packages: no circles, and imports run one way only.
 
-    application (cli, collect, train, evaluate, validity, perf)  ->  {tasks, methods}  ->  library
+    application (cli, collect, train, evaluate, validity, perf, plots)  ->  {tasks, methods}  ->  library
 
-Tasks are robosuite_tasks, methods are baselines (and outside packages, found through entry points);
-the library is the rest of phaforce_bench. Every import counts, also those inside functions: a lazy
+Tasks are robosuite_tasks, methods are baselines and phaforce_bench.phaforce (and outside packages, found
+through entry points); the library is the rest of phaforce_bench. Every import counts, also those inside functions: a lazy
 import is still a dependency.
 """
 
@@ -12,7 +12,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("phaforce_bench", "robosuite_tasks", "baselines")
-APPLICATION = {f"phaforce_bench.{m}" for m in ("cli", "collect", "train", "evaluate", "validity", "perf")}
+APPLICATION = {f"phaforce_bench.{m}" for m in ("cli", "collect", "train", "evaluate", "validity", "perf", "plots")}
+METHOD_PACKAGES = ("baselines", "phaforce_bench.phaforce")
 
 
 def _module_name(path):
@@ -59,8 +60,9 @@ def _graph():
 def _layer(module):
     if module in APPLICATION:
         return "application"
-    top = module.split(".")[0]
-    return {"robosuite_tasks": "tasks", "baselines": "methods"}.get(top, "library")
+    if any(module == p or module.startswith(p + ".") for p in METHOD_PACKAGES):
+        return "methods"
+    return "tasks" if module.split(".")[0] == "robosuite_tasks" else "library"
 
 
 def _cycles(graph):
