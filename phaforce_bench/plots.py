@@ -9,21 +9,24 @@ import numpy as np
 from phaforce_bench.constants import CONTROL_FREQ
 
 
-def episode_traces(policy, spec, seed, executor_config=None):
+def episode_traces(policy, spec, seed, executor_config=None, max_steps=None):
     """Run one episode and return its per-step traces: t (s), contact_prob (T,), phase_belief (T, K), fz (T,),
     phase (T,) ground truth, success, termination_reason."""
     from phaforce_bench.executor import run_episode
 
+    if not policy.has_corrector:
+        raise ValueError(f"{policy.name} has no contact-aware phase predictor (it reports no p_t^c or phase belief): "
+                         f"nothing to plot; use a phaforce checkpoint")
     env = spec.make_env(policy.config.obs_mode)
     try:
-        episode, records = run_episode(env, spec, policy, seed, executor_config)
+        episode, records = run_episode(env, spec, policy, seed, executor_config, max_steps=max_steps)
     finally:
         env.close()
     n = episode.length
     beliefs = records["phase_belief"][:n]
     if any(b is None for b in beliefs):
-        raise ValueError(f"{policy.name} reports no phase belief (only methods with a contact-aware phase predictor "
-                         f"do): nothing to plot")
+        raise ValueError(f"{policy.name} reports no phase belief at some steps (only methods with a contact-aware "
+                         f"phase predictor do): nothing to plot")
     _, phase = spec.labeller(episode.signals, episode.geometry)
     return {"t": np.arange(n) / CONTROL_FREQ, "contact_prob": np.asarray(records["contact_prob"][:n], float),
             "phase_belief": np.stack(beliefs), "fz": episode.signals["wrench"][:n, 2], "phase": np.asarray(phase),

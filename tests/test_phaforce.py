@@ -13,7 +13,7 @@ from phaforce_bench.registry import get_task, method_class
 from phaforce_bench.spec import ALPHA_RPY, ALPHA_XYZ, CHANNELS
 from phaforce_bench.train import train_method
 from tests import tiny_task  # noqa: F401  (registers table-press)
-from tests.test_data import labelled, write_dataset
+from tests.test_data import labelled, recorded, write_dataset  # noqa: F401  (recorded: a fixture)
 
 TASKS = ("charger", "usb", "drawer", "wipe-id")
 VARIANTS = ("phaforce", "phaforce_wo_pb", "phaforce_wo_ori", "phaforce_wo_fast")
@@ -316,3 +316,27 @@ def test_the_derived_wo_fast_is_the_trained_wo_fast(trained):
     assert derived.name == "phaforce_wo_fast" and derived.config == trained_wo_fast.config
     for k, v in trained_wo_fast.state_dict().items():
         assert torch.equal(v, derived.state_dict()[k]), k
+
+
+# --------------------------------------------------------------------------- the force figure
+def test_the_force_figure_plots_one_episodes_contact_phase_and_force(recorded, tmp_path):
+    from phaforce_bench.plots import episode_traces, plot_episode
+
+    policy, _ = train_method("phaforce", recorded[0], tmp_path / "run", profile="smoke", progress=False,
+                             log=lambda *a: None)  # on an expert demo: its chunks stay in the workspace
+    policy.eval()
+    spec = get_task("table-press")
+    traces = episode_traces(policy, spec, seed=3, max_steps=24)
+    n = len(traces["t"])
+    assert n == 24 and traces["phase_belief"].shape == (n, spec.num_phases) and traces["fz"].shape == (n,)
+    assert np.allclose(traces["phase_belief"].sum(1), 1) and ((traces["contact_prob"] >= 0) & (traces["contact_prob"] <= 1)).all()
+    plot_episode(traces, spec, tmp_path / "fig.png")
+    assert (tmp_path / "fig.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_force_figure_of_a_method_without_a_phase_predictor_is_refused():
+    from phaforce_bench.plots import episode_traces
+
+    dp = smoke_policy("dp")
+    with pytest.raises(ValueError, match="no contact-aware phase predictor"):
+        episode_traces(dp, get_task("table-press"), seed=0, max_steps=2)
