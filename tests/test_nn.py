@@ -151,3 +151,24 @@ def test_the_diffusion_head_uses_the_papers_ddim_settings_and_samples_chunks():
     g1, g2 = torch.Generator().manual_seed(0), torch.Generator().manual_seed(0)
     a, b = head.sample(cond, generator=g1), head.sample(cond, generator=g2)
     assert a.shape == (2, 16, 10) and torch.equal(a, b)  # same seed, same chunk
+
+
+def test_a_frozen_module_called_at_two_batch_sizes_keeps_one_copy_each():
+    """PhaForce's CAP runs on the planner's two frames and the corrector's one, alternately: one re-trace per
+    call grew an evaluation to 11 GiB."""
+    from phaforce_bench.nn.force import ForceEncoder
+
+    enc = ForceEncoder(d_token=8, d_pooled=8, hidden=8).eval().optimize_for_inference()
+    with torch.no_grad():
+        for _ in range(3):
+            for b in (1, 2):
+                enc(torch.randn(b, 36, 6))
+        built = dict(enc._frozen._cache)
+        assert len(built) == 2
+        for b in (1, 2):
+            x = torch.randn(b, 36, 6)
+            assert torch.allclose(enc(x)[1], enc.encode(x)[1], atol=1e-5)
+        assert all(enc._frozen._cache[k] is v for k, v in built.items())  # no re-trace
+        enc.to_pooled.weight.add_(1.0)  # a weight change makes every copy stale
+        x = torch.randn(1, 36, 6)
+        assert torch.allclose(enc(x)[1], enc.encode(x)[1], atol=1e-5) and len(enc._frozen._cache) == 1

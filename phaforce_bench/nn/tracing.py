@@ -2,10 +2,13 @@
 
 At batch 1 the networks here are a few hundred small ops whose dispatch overhead rivals their
 arithmetic; a frozen TorchScript graph removes most of the Python and dispatch cost and returns the
-eager numbers. One `FrozenCopy` per call site holds the copy and rebuilds it whenever an input's
-shape, dtype or device, a key of the caller's, or any weight changes (parameter version counters
-move on every in-place update: optimiser steps, load_state_dict, EMA copies). Copies and pickles of
-the owner drop it; it is rebuilt on demand.
+eager numbers. One `FrozenCopy` per call site holds one copy per input signature (shape, dtype,
+device and a key of the caller's: a module called at two batch sizes, e.g. PhaForce's CAP on the
+planner's two frames and on the corrector's one, keeps two) and rebuilds them when any weight
+changes (parameter version counters move on every in-place update: optimiser steps, load_state_dict,
+EMA copies). One copy per signature, not one in all: alternating shapes re-traced at every call,
+and each trace kept memory (an evaluation grew to 11 GiB). Copies and pickles of the owner drop
+them; they are rebuilt on demand.
 
 TorchScript is deprecated from PyTorch 2.9 on, and its warnings are silenced here on purpose: it is
 still the fastest batch-1 CPU path measured on this machine (a cpu-profile U-Net step: 1.4 ms frozen,
@@ -24,25 +27,34 @@ def trace(module, inputs):
     return torch.jit.trace(module.eval(), inputs)
 
 
+MAX_SIGNATURES = 8  # frozen copies kept per call site (the oldest goes first)
+
+
 class FrozenCopy:
     def __init__(self):
-        self._cache = None  # (key, frozen module)
+        self._cache = {}  # (key, input signature) -> frozen module, all for self._versions
+        self._versions = None  # the weights' version counters the copies were built from
 
     def get(self, build, params, *inputs, key=()):
         """The frozen `build(inputs)` (a TorchScript module, e.g. trace(...)) for these example inputs
         (tensors or lists of tensors), up to date with `params`, the parameters and buffers it reads."""
-        full_key = (key, _describe(inputs), tuple(p._version for p in params))
-        if self._cache is None or self._cache[0] != full_key:
+        versions = tuple(p._version for p in params)
+        if versions != self._versions:  # weights changed: every copy is stale
+            self._cache, self._versions = {}, versions
+        signature = (key, _describe(inputs))
+        if signature not in self._cache:
+            if len(self._cache) >= MAX_SIGNATURES:
+                del self._cache[next(iter(self._cache))]
             with warnings.catch_warnings():  # TorchScript deprecation; tracer warnings on shape checks
                 warnings.simplefilter("ignore")
-                self._cache = (full_key, torch.jit.freeze(build(inputs)))
-        return self._cache[1]
+                self._cache[signature] = torch.jit.freeze(build(inputs))
+        return self._cache[signature]
 
     def __getstate__(self):
-        return {"_cache": None}
+        return {"_cache": {}, "_versions": None}
 
     def __setstate__(self, state):
-        self._cache = None
+        self._cache, self._versions = {}, None
 
 
 def _describe(inputs):
