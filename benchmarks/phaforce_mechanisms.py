@@ -2,6 +2,7 @@
 which it never trained on): does CAP anticipate, does Fast reproduce its teacher?
 
     python benchmarks/phaforce_mechanisms.py runs/phaforce_usb data/usb.hdf5 [--out results/phaforce/...json]
+    python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json    # the Markdown table
 
 CAP: contact AUC of p_t^c against the future label y_t^c (OR over the next K_f steps, what it is trained on)
 and against the current contact label; phase accuracy of argmax p_t against phase_{t+delta} and against the
@@ -105,14 +106,32 @@ def measure(run, data):
     return out
 
 
+def table(paths):
+    """One Markdown row per mechanisms JSON."""
+    rows = ["| task | held-out steps | contact AUC: future / current label | phase accuracy: future / current "
+            "| Fast rel. L1 (all / active steps) | alpha | injected share ‖v' - v‖ / ‖v‖: contact / free |",
+            "|---|---|---|---|---|---|---|"]
+    for path in paths:
+        d = json.loads(Path(path).read_text())
+        fast = (f"{d['fast_rel_l1']:.3f} / {d['fast_rel_l1_active']:.3f}" if "fast_rel_l1" in d else "no Fast")
+        rows.append(f"| {d['task']} | {d['steps']} ({d['held_out_demos']} demos) | {d['contact_auc_future']:.3f} / "
+                    f"{d['contact_auc_current']:.3f} | {d['phase_acc_future']:.3f} / {d['phase_acc_current']:.3f} | "
+                    f"{fast} | {d['alpha']:.2f} | {d['injected_share_contact']:.2f} / {d['injected_share_free']:.2f} |")
+    return "\n".join(rows)
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--table"]:
+        print(table(argv[1:]))
+        return
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("run")
     parser.add_argument("data")
     parser.add_argument("--out")
     args = parser.parse_args(argv)
     out = measure(args.run, args.data)
-    out["command"] = "python " + " ".join([sys.argv[0]] + (argv if argv is not None else sys.argv[1:]))
+    out["command"] = "python " + " ".join(["benchmarks/phaforce_mechanisms.py"] + argv)
     print(json.dumps(out, indent=1))
     if args.out:
         atomic_write_json(args.out, out)
