@@ -1,0 +1,51 @@
+"""Paired comparison of two methods evaluated on the same seeds: per task, the trials only one of them solved and
+McNemar's exact test (two-sided binomial on the discordant pairs).
+
+    python benchmarks/paired.py phaforce dp [--tasks charger usb drawer wipe-id wipe-ood] [--results results]
+"""
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+
+def mcnemar_exact(only_a, only_b):
+    """Two-sided exact McNemar p-value from the discordant counts."""
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
+    return min(1.0, 2 * tail)
+
+
+def outcomes(results, method, task):
+    path = Path(results) / f"eval_{method}_{task}.jsonl"
+    if not path.exists():
+        return None
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return {r["seed"]: bool(r["success"]) for r in rows if "seed" in r}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("a")
+    parser.add_argument("b")
+    parser.add_argument("--tasks", nargs="*", default=["charger", "usb", "drawer", "wipe-id", "wipe-ood"])
+    parser.add_argument("--results", default="results")
+    args = parser.parse_args(argv)
+    print(f"| task | {args.a} | {args.b} | only {args.a} | only {args.b} | McNemar exact p |\n|---|---|---|---|---|---|")
+    for task in args.tasks:
+        a, b = outcomes(args.results, args.a, task), outcomes(args.results, args.b, task)
+        if a is None or b is None:
+            continue
+        if sorted(a) != sorted(b):
+            raise SystemExit(f"{task}: {args.a} and {args.b} were evaluated on different seeds: not a paired comparison")
+        only_a = sum(a[s] and not b[s] for s in a)
+        only_b = sum(b[s] and not a[s] for s in a)
+        print(f"| {task} | {sum(a.values())}/{len(a)} | {sum(b.values())}/{len(b)} | {only_a} | {only_b} "
+              f"| {mcnemar_exact(only_a, only_b):.3f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# (Re)fill the generated blocks (between <!-- NAME --> markers) of BENCHMARKS.md and README.md from the current records
+cd "$(dirname "$0")/.."
+python benchmarks/eval_table.py results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
+python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
+{ python benchmarks/paired.py phaforce dp; echo; python benchmarks/paired.py phaforce phaforce_wo_fast; } > /tmp/paired.md
+python - <<'PY'
+import re
+full = open("/tmp/results_table.md").read().rstrip()
+table = full.split("\n\n")[0].rstrip()
+wiping = [l for l in full.splitlines() if l.startswith("- ") and "wiping score" in l]
+readme_table = (table + "\n\nWiping figures (mean over trials; F_n is the sponge-board normal force in the wiping phase):\n\n"
+                + "\n".join(wiping))
+blocks = {"RESULTS_TABLE": full, "MECHANISMS_TABLE": open("/tmp/mech_table.md").read().rstrip(),
+          "PAIRED_TABLES": open("/tmp/paired.md").read().rstrip(), "README_TABLE": readme_table}
+for p in ("BENCHMARKS.md", "README.md"):
+    s = open(p).read()
+    for key, text in blocks.items():
+        s = re.sub(rf"<!-- {key} -->\n.*?<!-- /{key} -->\n", lambda m: f"<!-- {key} -->\n{text}\n<!-- /{key} -->\n", s, flags=re.S)
+    open(p, "w").write(s)
+PY
