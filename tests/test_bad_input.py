@@ -107,10 +107,19 @@ def test_an_unwritable_out_is_named_before_any_work(case, tmp_path, capsys):
     for argv in (["collect", "--task", "table-press", "--episodes", "1", "--out", out + ".hdf5"],
                  ["eval", "--checkpoint", str(ckpt), "--task", "table-press", "--trials", "1", "--out", out + ".jsonl"],
                  ["train", "--method", "dp", "--task", "table-press", "--data", "missing.hdf5", "--out", out],
-                 ["validity", "--tasks", "table-press", "--episodes", "1", "--out", out + ".json"]):
+                 ["validity", "--tasks", "table-press", "--episodes", "1", "--out", out + ".json"],
+                 ["plot", "--checkpoint", str(ckpt), "--task", "table-press", "--out", out + ".png"]):
         code, err = run(argv, capsys)
         assert code == 2 and "cannot write --out" in err and reason in err, (argv, err)
         assert "Traceback" not in err
+
+
+def test_the_force_figure_of_a_checkpoint_without_a_phase_predictor_is_refused(tmp_path, capsys):
+    ckpt = untrained_checkpoint(tmp_path / "p.pt", "table-press")
+    code, err = run(["plot", "--checkpoint", str(ckpt), "--task", "table-press", "--out", str(tmp_path / "f.png")],
+                    capsys)
+    assert code == 2 and "dp has no contact-aware phase predictor" in err and "Traceback" not in err
+    assert not (tmp_path / "f.png").exists()
 
 
 def test_a_checkpoint_is_not_evaluated_on_a_task_with_other_phases(tmp_path, capsys):
