@@ -34,7 +34,7 @@ def main(argv=None):
     parser.add_argument("--tasks", nargs="*", default=["charger", "usb", "drawer", "wipe-id", "wipe-ood"])
     parser.add_argument("--results", default="results")
     args = parser.parse_args(argv)
-    print(f"| task | {args.a} | {args.b} | only {args.a} | only {args.b} | McNemar exact p |\n|---|---|---|---|---|---|")
+    rows = []
     for task in args.tasks:
         a, b = outcomes(args.results, args.a, task), outcomes(args.results, args.b, task)
         if a is None or b is None:
@@ -43,8 +43,11 @@ def main(argv=None):
             raise SystemExit(f"{task}: {args.a} and {args.b} were evaluated on different seeds: not a paired comparison")
         only_a = sum(a[s] and not b[s] for s in a)
         only_b = sum(b[s] and not a[s] for s in a)
-        print(f"| {task} | {sum(a.values())}/{len(a)} | {sum(b.values())}/{len(b)} | {only_a} | {only_b} "
-              f"| {mcnemar_exact(only_a, only_b):.3f} |")
+        rows.append(f"| {task} | {sum(a.values())}/{len(a)} | {sum(b.values())}/{len(b)} | {only_a} | {only_b} "
+                    f"| {mcnemar_exact(only_a, only_b):.3f} |")
+    if rows:  # nothing printed where no task has both methods' records
+        print(f"| task | {args.a} | {args.b} | only {args.a} | only {args.b} | McNemar exact p |\n|---|---|---|---|---|---|")
+        print("\n".join(rows))
 
 
 if __name__ == "__main__":

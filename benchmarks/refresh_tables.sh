@@ -3,7 +3,8 @@
 cd "$(dirname "$0")/.."
 python benchmarks/eval_table.py results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
 python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
-{ python benchmarks/paired.py phaforce dp; echo; python benchmarks/paired.py phaforce phaforce_wo_fast; } > /tmp/paired.md
+{ python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori; do
+    python benchmarks/paired.py phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
 python - <<'PY'
 import re
 full = open("/tmp/results_table.md").read().rstrip()
