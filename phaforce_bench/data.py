@@ -285,8 +285,7 @@ class SequenceDataset(torch.utils.data.Dataset):
         if "teacher_targets" in self.fields:  # delta_xi*_{t,k} (N, K, 6), from the one task declaration
             self._teacher_targets = np.stack([self.task.teacher_targets(w) for w in self._wrench]).astype(np.float32)
         history_offsets = np.arange(-self.action_history + 1, 1)  # a_{t-n_hist+1..t}
-        contact_target, phase_target, obs_index, action_index, action_is_pad, index = [], [], [], [], [], []
-        history_index = []
+        contact_target, phase_target, obs_index, action_index, history_index, action_is_pad, index = ([] for _ in range(7))
         for k, (d, start, n) in enumerate(zip(loaded, starts, lengths)):
             contact = np.asarray(d["labels/contact"]).astype(bool)
             contact_target.append(contact[_window_index(n, label_offsets)].any(1))

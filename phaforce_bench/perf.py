@@ -129,12 +129,13 @@ def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200
     step, batch 1, fast path on: {"cap_ms", "fast_ms", "correct_ms"}."""
     import torch
 
+    from phaforce_bench.policy.tensors import obs_tensors
+
     if threads:
         torch.set_num_threads(threads)
     policy, obs = _untrained(method, profile, obs_mode, True, np.random.default_rng(0))
     one = {k: v[-1:] for k, v in obs.items()}
-    current = {k: torch.as_tensor(v)[None] if v.dtype == np.uint8 else torch.as_tensor(v)[None].float()
-               for k, v in one.items()}
+    current = obs_tensors(one)  # what correct() makes of `one`
     visual, wrench, proprio = policy._frames(current)
     contact, belief = policy.contact_and_phase(visual, wrench, proprio)
     history = torch.zeros(1, policy.config.action_history, 10)

@@ -12,7 +12,7 @@ import torch
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
 from phaforce_bench.nn.gripper import GripperLevelHead
-from phaforce_bench.nn.normalizer import Normalizer
+from phaforce_bench.nn.normalizer import planner_normalizer
 from phaforce_bench.nn.vision import make_visual_encoder
 from phaforce_bench.policy.base import Chunk, Policy
 from phaforce_bench.policy.tensors import env_actions, obs_tensors
@@ -40,14 +40,7 @@ class DiffusionPolicy(Policy):
             if task is None or not task.gripper_levels:
                 raise ValueError("gripper_head=True needs the task's gripper levels (TaskSpec.gripper_levels)")
             self.gripper_head = GripperLevelHead(per_step * c.n_obs_steps, c.horizon, task.gripper_levels)
-        fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", proprio_dim), "wrench": ("robust", 6)}
-        if c.obs_mode == "state":
-            fields["object_state"] = ("minmax", shapes["object_state"][0])
-        self.normalizer = Normalizer(fields)
-
-    def fit_normalizer(self, stats):
-        """stats: dataset.stats() arrays (action, proprio, wrench, object_state)."""
-        self.normalizer.fit({k: stats[k] for k in self.normalizer})
+        self.normalizer = planner_normalizer(c.action_dim, proprio_dim, state_dim)
 
     # ------------------------------------------------------------ encoding
     def encode_obs(self, obs):

@@ -62,3 +62,12 @@ class Normalizer(nn.ModuleDict):
 
     def unnormalize(self, key, y):
         return self[key].unnormalize(y)
+
+
+def planner_normalizer(action_dim, proprio_dim, state_dim=None):
+    """The fields every planner normalises: actions and s_t by min/max, the wrench robustly, and the perceived
+    object state by min/max where there is one (state mode, `state_dim`)."""
+    fields = {"action": ("minmax", action_dim), "proprio": ("minmax", proprio_dim), "wrench": ("robust", 6)}
+    if state_dim is not None:
+        fields["object_state"] = ("minmax", state_dim)
+    return Normalizer(fields)

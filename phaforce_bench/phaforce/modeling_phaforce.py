@@ -21,7 +21,7 @@ import torch
 from phaforce_bench.geometry import action8_to_action10
 from phaforce_bench.nn.diffusion import DiffusionHead
 from phaforce_bench.nn.force import ForceEncoder
-from phaforce_bench.nn.normalizer import Normalizer
+from phaforce_bench.nn.normalizer import planner_normalizer
 from phaforce_bench.nn.vision import make_visual_encoder
 from phaforce_bench.phaforce.cap import ContactAwarePhasePredictor, cap_loss
 from phaforce_bench.phaforce.configuration_phaforce import (PhaForceConfig, PhaForceWoFastConfig, PhaForceWoORIConfig,
@@ -61,10 +61,7 @@ class PhaForcePolicy(Policy):
                                   c.d_force) if c.use_fast else None
         self.register_buffer("subspace_masks", torch.as_tensor(task.subspace_masks(), dtype=torch.float32),
                              persistent=False)  # m_k (K, 6): B_k = diag(m_k)
-        fields = {"action": ("minmax", c.action_dim), "proprio": ("minmax", proprio_dim), "wrench": ("robust", 6)}
-        if c.obs_mode == "state":
-            fields["object_state"] = ("minmax", state_dim)
-        self.normalizer = Normalizer(fields)
+        self.normalizer = planner_normalizer(c.action_dim, proprio_dim, state_dim)
         self.reset()
 
     @classmethod
@@ -79,9 +76,6 @@ class PhaForcePolicy(Policy):
         if c.use_fast:
             stages.append(TrainStage("fast", ("fast",), {"train_steps": c.fast_train_steps, "keep_checkpoints": ()}))
         return tuple(stages)
-
-    def fit_normalizer(self, stats):
-        self.normalizer.fit({k: stats[k] for k in self.normalizer})
 
     def reset(self):
         self._slow_history = []  # h_t^slow: the last action_history slow actions (10-D), at f_c

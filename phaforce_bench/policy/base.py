@@ -215,7 +215,11 @@ class Policy(nn.Module):
 
     def fit_normalizer(self, stats):
         """Fit normalisation statistics (kept inside the state_dict) from SequenceDataset.stats()
-        arrays; a method without a normalizer ignores them."""
+        arrays: the fields of `self.normalizer` (a phaforce_bench.nn.normalizer.Normalizer), where the
+        method has one; a method without a normalizer ignores them."""
+        normalizer = getattr(self, "normalizer", None)
+        if normalizer is not None:
+            normalizer.fit({k: stats[k] for k in normalizer})
 
     def reset(self):
         """Clear per-episode state (called by the executor at the start of each episode)."""
