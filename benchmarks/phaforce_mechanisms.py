@@ -13,19 +13,18 @@ Slow: is the force path used? The clipped alpha, the injected share alpha p^c |D
 token on contact and free-space steps, and the mean head gate g^head per true phase.
 """
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from phaforce_bench.data import SequenceDataset, split_demos
-from phaforce_bench.io import atomic_write_json
 from phaforce_bench.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
 from phaforce_bench.phaforce.fusion import ALPHA_MAX, ALPHA_MIN, orthogonal_residual
 from phaforce_bench.policy import load_policy
+
+import mechanisms_cli  # benchmarks/mechanisms_cli.py, beside this script
 
 
 def auc(scores, labels):
@@ -120,22 +119,5 @@ def table(paths):
     return "\n".join(rows)
 
 
-def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["--table"]:
-        print(table(argv[1:]))
-        return
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("run")
-    parser.add_argument("data")
-    parser.add_argument("--out")
-    args = parser.parse_args(argv)
-    out = measure(args.run, args.data)
-    out["command"] = "python " + " ".join(["benchmarks/phaforce_mechanisms.py"] + argv)
-    print(json.dumps(out, indent=1))
-    if args.out:
-        atomic_write_json(args.out, out)
-
-
 if __name__ == "__main__":
-    main()
+    mechanisms_cli.main(measure, table, "phaforce_mechanisms.py", __doc__.split("\n")[0])

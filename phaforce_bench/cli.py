@@ -43,8 +43,9 @@ def _cmd_perf(args):
     elif args.corrector:
         from phaforce_bench.perf import format_corrector_latency, run_corrector_latency
 
-        record = _record(args, run_corrector_latency())
-        table = format_corrector_latency(record["results"])
+        methods = tuple(args.methods or ("phaforce",))
+        record = _record(args, run_corrector_latency(methods))
+        table = format_corrector_latency(record["results"], methods)
     elif args.train:
         from phaforce_bench.perf import format_train_throughput, run_train_throughput
 
@@ -301,7 +302,7 @@ def build_parser():
     p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
     p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
     p.add_argument("--corrector", action="store_true", help="time PhaForce's f_c calls (CAP, Fast) instead")
-    p.add_argument("--methods", nargs="*", help="--plan: the methods timed (default dp dp_force)")
+    p.add_argument("--methods", nargs="*", help="--plan / --corrector: the methods timed (default dp dp_force / phaforce)")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
     p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")
     p.add_argument("--threads", type=count, help="torch threads for --plan / --train")

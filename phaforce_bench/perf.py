@@ -125,55 +125,69 @@ def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=No
 
 
 def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200, threads=None):
-    """Median ms per f_c call of PhaForce's CAP alone, Fast alone (on CAP's outputs) and the whole correct()
-    step, batch 1, fast path on: {"cap_ms", "fast_ms", "correct_ms"}."""
+    """Median ms per f_c call of a method's corrector, batch 1, fast path on: {"correct_ms"} for the whole
+    correct() step, plus PhaForce's parts ("cap_ms" CAP alone, "fast_ms" Fast alone on CAP's outputs).
+
+    correct() is timed at the last step of a freshly planned chunk: the dearest step for a decoder that
+    re-decodes from the chunk's start (RDP runs its GRU over all H_a wrench samples there)."""
     import torch
 
+    from phaforce_bench.policy.base import Chunk
     from phaforce_bench.policy.tensors import obs_tensors
 
     if threads:
         torch.set_num_threads(threads)
     policy, obs = _untrained(method, profile, obs_mode, True, np.random.default_rng(0))
+    if not policy.has_corrector:
+        raise ValueError(f"{method!r} has no corrector (Policy.has_corrector): nothing to time at f_c")
     one = {k: v[-1:] for k, v in obs.items()}
-    current = obs_tensors(one)  # what correct() makes of `one`
-    visual, wrench, proprio = policy._frames(current)
-    contact, belief = policy.contact_and_phase(visual, wrench, proprio)
-    history = torch.zeros(1, policy.config.action_history, 10)
     slow = np.array([0.5, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0, 0.05])
-    return {"cap_ms": _median_ms(lambda: policy.contact_and_phase(visual, wrench, proprio), calls),
-            "fast_ms": _median_ms(lambda: policy.channel_residual(wrench, proprio, current["proprio"][:, 0], history,
-                                                                  contact, belief), calls),
-            "correct_ms": _median_ms(lambda: policy.correct(one, slow, 0, None), calls)}
+    with torch.inference_mode():
+        chunk = Chunk.of(policy.plan(obs))
+    probes = {}
+    if hasattr(policy, "contact_and_phase"):  # PhaForce: CAP and Fast apart
+        current = obs_tensors(one)  # what correct() makes of `one`
+        visual, wrench, proprio = policy._frames(current)
+        contact, belief = policy.contact_and_phase(visual, wrench, proprio)
+        history = torch.zeros(1, policy.config.action_history, 10)
+        probes["cap_ms"] = lambda: policy.contact_and_phase(visual, wrench, proprio)
+        probes["fast_ms"] = lambda: policy.channel_residual(wrench, proprio, current["proprio"][:, 0], history,
+                                                            contact, belief)
+    probes["correct_ms"] = lambda: policy.correct(one, slow, len(chunk) - 1, chunk)
+    return {name: _median_ms(call, calls) for name, call in probes.items()}
 
 
 CORRECTOR_CONFIGS = (("cpu", "state"), ("paper", "state"), ("cpu", "image"), ("paper", "image"))
+CORRECTOR_COLUMNS = (("cap_ms", "CAP"), ("fast_ms", "Fast"), ("correct_ms", "correct(), the whole f_c step"))
 
 
-def run_corrector_latency(method="phaforce", threads=None, log=print):
+def run_corrector_latency(methods=("phaforce",), threads=None, log=print):
     results = {}
-    for profile, mode in CORRECTOR_CONFIGS:
-        for name, ms in corrector_latency(method, profile, mode, calls=50 if mode == "image" else 300,
-                                          threads=threads).items():
-            results[f"{method}_{profile}_{mode}_{name}"] = ms
-            log(f"{method}_{profile}_{mode}_{name}: {ms:.2f}")
+    for method in methods:
+        for profile, mode in CORRECTOR_CONFIGS:
+            for name, ms in corrector_latency(method, profile, mode, calls=50 if mode == "image" else 300,
+                                              threads=threads).items():
+                results[f"{method}_{profile}_{mode}_{name}"] = ms
+                log(f"{method}_{profile}_{mode}_{name}: {ms:.2f}")
     return results
 
 
 def _latency_table(results, methods, configs, columns, digits):
-    """Markdown rows of {method}_{profile}_{mode}_{suffix} ms figures; columns: (suffix, header) pairs."""
+    """Markdown rows of {method}_{profile}_{mode}_{suffix} ms figures; columns: (suffix, header) pairs ("-" where a
+    method has no such figure)."""
     rows = ["| network | obs | " + " | ".join(h for _, h in columns) + " |", "|---|---|" + "---|" * len(columns)]
     for method in methods:
         for profile, mode in configs:
             key = f"{method}_{profile}_{mode}"
-            if f"{key}_{columns[0][0]}" in results:
-                cells = " | ".join(f"{results[f'{key}_{suffix}']:.{digits}f} ms" for suffix, _ in columns)
+            if any(f"{key}_{suffix}" in results for suffix, _ in columns):
+                cells = " | ".join(f"{results[f'{key}_{suffix}']:.{digits}f} ms" if f"{key}_{suffix}" in results
+                                   else "-" for suffix, _ in columns)
                 rows.append(f"| {method}, `{profile}` profile | {mode} | {cells} |")
     return "\n".join(rows)
 
 
-def format_corrector_latency(results, method="phaforce"):
-    return _latency_table(results, (method,), CORRECTOR_CONFIGS, (("cap_ms", "CAP"), ("fast_ms", "Fast"),
-                          ("correct_ms", "correct() (CAP + Fast + routing)")), 2)
+def format_corrector_latency(results, methods=("phaforce",)):
+    return _latency_table(results, methods, CORRECTOR_CONFIGS, CORRECTOR_COLUMNS, 2)
 
 
 PLAN_CONFIGS = (("cpu", "state"), ("cpu", "image"), ("paper", "state"), ("paper", "image"))

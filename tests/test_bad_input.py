@@ -185,3 +185,8 @@ def test_a_proprio_shape_that_disagrees_with_gripper_obs_is_refused_naming_both(
     from dataclasses import replace
     with pytest.raises(ValueError, match=r"expected \(10,\) with gripper_obs='width'"):
         DiffusionPolicy(replace(config, gripper_obs="width"), SHAPES)
+
+
+def test_perf_corrector_of_a_method_without_a_corrector_names_it(capsys):
+    code, err = run(["perf", "--corrector", "--methods", "dp"], capsys)
+    assert code == 2 and "'dp' has no corrector" in err

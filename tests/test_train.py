@@ -246,13 +246,21 @@ class TwoStagePolicy(Policy):
         super().__init__(config, shapes, task)
         self.encoder = nn.Linear(D_IN, D_OUT)
         self.head = nn.Linear(D_OUT, D_OUT)
-        self.kill_at_step, self.calls, self.encoder_at_head_start = None, 0, None
+        self.register_buffer("feature_mean", torch.zeros(D_OUT))  # fitted when the head stage begins (RDP's latent normaliser)
+        self.kill_at_step, self.calls, self.encoder_at_head_start, self.begun = None, 0, None, []
 
     def training_stages(self):
         from phaforce_bench.policy import TrainStage
 
         return (TrainStage("encoder", ("encoder",), {"train_steps": 20}),
                 TrainStage("head", ("head",), {"train_steps": 30, "lr": 1e-2}))
+
+    @torch.no_grad()
+    def begin_stage(self, stage, train_data):
+        self.begun.append((stage, {k: v.clone() for k, v in self.encoder.state_dict().items()}))
+        if stage == "head":
+            x = torch.stack([train_data[i]["obs"]["x"] for i in range(len(train_data))])
+            self.feature_mean.copy_(self.encoder(x).mean(0))
 
     def stage_loss(self, stage, batch):
         x, y = batch["obs"]["x"], batch["y"]
@@ -266,7 +274,7 @@ class TwoStagePolicy(Policy):
         else:
             if self.training and self.encoder_at_head_start is None:
                 self.encoder_at_head_start = {k: v.clone() for k, v in self.encoder.state_dict().items()}
-            loss = F.mse_loss(self.head(self.encoder(x).detach()), y)
+            loss = F.mse_loss(self.head(self.encoder(x).detach() - self.feature_mean), y)
         return loss, {"mse": loss.detach()}
 
 
@@ -285,6 +293,11 @@ def test_stages_train_in_order_each_with_its_own_steps_and_earlier_modules_froze
     for key, value in policy.encoder_at_head_start.items():  # the head stage never moved the encoder
         assert torch.equal(final.encoder.state_dict()[key], value), key
     assert all(p.requires_grad for p in policy.parameters())  # freezing is undone after training
+    # begin_stage ran once per stage, before its first step; the head's saw the encoder's final (EMA) weights
+    assert [stage for stage, _ in policy.begun] == ["encoder", "head"]
+    for key, value in policy.begun[1][1].items():
+        assert torch.equal(value, final.encoder.state_dict()[key]), key
+    assert torch.equal(final.feature_mean, policy.feature_mean) and final.feature_mean.abs().sum() > 0
 
 
 def test_a_run_killed_in_a_later_stage_resumes_there_and_ends_with_the_same_weights(tmp_path):
@@ -295,7 +308,11 @@ def test_a_run_killed_in_a_later_stage_resumes_there_and_ends_with_the_same_weig
         killed.kill_at_step = kill_at
         with pytest.raises(Killed):
             train(killed, data, tmp_path / f"resumed{kill_at}", val_data=val, **QUIET)
-        train(make_two_stage(init_seed=9), data, tmp_path / f"resumed{kill_at}", val_data=val, resume=True, **QUIET)
+        again = make_two_stage(init_seed=9)
+        train(again, data, tmp_path / f"resumed{kill_at}", val_data=val, resume=True, **QUIET)
+        # a stage resumed from one of its checkpoints does not begin again (what begin_stage set is in the saved
+        # weights); a stage the killed run never reached begins as usual
+        assert [stage for stage, _ in again.begun] == (["head"] if kill_at == 15 else []), kill_at
         straight, _ = load_policy(tmp_path / "straight" / "policy.pt")
         resumed, _ = load_policy(tmp_path / f"resumed{kill_at}" / "policy.pt")
         for key, value in straight.state_dict().items():

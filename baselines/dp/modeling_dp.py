@@ -33,7 +33,8 @@ class DiffusionPolicy(Policy):
         self.force_encoder = ForceEncoder(d_token=c.force_hidden, d_pooled=c.d_force, hidden=c.force_hidden) if c.use_force else None
         proprio_dim = shapes["proprio"][0]  # 10, or 9 when the planner does not see the gripper
         per_step = c.d_model + proprio_dim + (c.d_force if c.use_force else 0)
-        self.head = DiffusionHead(c.action_dim, c.horizon, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
+        steps, dim = self.denoised_shape()
+        self.head = DiffusionHead(dim, steps, per_step * c.n_obs_steps, tuple(c.unet_down_dims),
                                   c.diffusion_train_steps, c.diffusion_inference_steps)
         self.gripper_head = None
         if c.gripper_head:
@@ -41,6 +42,10 @@ class DiffusionPolicy(Policy):
                 raise ValueError("gripper_head=True needs the task's gripper levels (TaskSpec.gripper_levels)")
             self.gripper_head = GripperLevelHead(per_step * c.n_obs_steps, c.horizon, task.gripper_levels)
         self.normalizer = planner_normalizer(c.action_dim, proprio_dim, state_dim)
+
+    def denoised_shape(self):
+        """(steps, channels) of what the diffusion head denoises: DP's action chunk (H_a, 10); RDP's latent chunk."""
+        return self.config.horizon, self.config.action_dim
 
     # ------------------------------------------------------------ encoding
     def encode_obs(self, obs):

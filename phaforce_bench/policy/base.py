@@ -9,6 +9,7 @@
                                         the chunk executing now (after latency matching), k its index
     policy.loss(batch) -> (loss, logs)  training; methods with several stages implement stage_loss
     policy.training_stages()            ordered TrainStages (default: one, "main")
+    policy.begin_stage(name, data)      before a stage's first step (e.g. fit a normaliser on its inputs)
     Policy.dataset_fields               optional SequenceDataset fields the method trains on
 
 `obs_seq` holds the last n_obs_steps observations as phaforce_bench.data.obs_from_history builds
@@ -208,6 +209,11 @@ class Policy(nn.Module):
     def training_stages(self):
         """Ordered training stages (TrainStage); one, "main", by default."""
         return (TrainStage(),)
+
+    def begin_stage(self, stage, train_data):
+        """Called once before training stage `stage` takes its first step, with the earlier stages' EMA
+        weights loaded (not again on a resume inside the stage: what it sets lives in the saved weights).
+        E.g. RDP fits its latent normaliser by encoding the dataset with the trained tokenizer."""
 
     def stage_loss(self, stage, batch):
         """(loss, logs) of training stage `stage`; single-stage methods implement loss(batch)."""

@@ -137,8 +137,10 @@ def train(policy, train_data, out_dir, config=None, val_data=None, resume=False,
             if stage.name in completed:
                 continue
             resume_state = state if state is not None and state["stage"] == stage.name else None
-            if resume_state is None and index > 0:
-                seed_everything(config.seed + index)  # a fresh stage draws the same numbers resumed or not
+            if resume_state is None:
+                if index > 0:
+                    seed_everything(config.seed + index)  # a fresh stage draws the same numbers resumed or not
+                policy.begin_stage(stage.name, train_data)
             ema, summaries[stage.name] = _train_stage(
                 policy, stages, index, completed, _stage_config(config, stage), config, base_trainable,
                 train_data, val_data, out_dir, resume_state, progress, device, log, dict(meta or {}))

@@ -1,0 +1,100 @@
+"""Where does the phase belief cost PhaForce? PhaForce w/o PB (the uniform 1/K everywhere) beat the full
+method on usb and wiping; the belief enters twice -- the Slow head gates g^head = sigmoid(MLP(p_t)) and the
+Fast route / teacher mix sum_k p_t^(k) B_k -- and this script separates the two.
+
+Both runs share CAP bit for bit (stage 1 does not depend on the belief setting; checked here), and the Fast
+stage trains on CAP and the demonstrations only (h_t^slow is the demos' own actions), so the Slow planner of
+one run and the Fast corrector of the other compose into a policy either run could have trained:
+
+    slow=learned, fast=uniform : PhaForce's gated Slow + w/o PB's corrector, routed with 1/K
+    slow=uniform, fast=learned : w/o PB's Slow (uniform gates) + PhaForce's corrector, routed with p_t
+
+Each is evaluated on the same 20 seeds as the registered methods (records under results/diagnostics/):
+
+    python benchmarks/pb_isolation.py usb [--trials 20 --seed 1000]
+    python benchmarks/pb_isolation.py wipe-id wipe-ood
+"""
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+import torch
+
+from phaforce_bench.evaluate import evaluate, summary_path
+from phaforce_bench.phaforce.modeling_phaforce import SLOW_MODULES, PhaForcePolicy
+from phaforce_bench.policy import load_policy
+from phaforce_bench.registry import get_task
+
+VARIANTS = {"slow_learned_fast_uniform": ("learned", "uniform"), "slow_uniform_fast_learned": ("uniform", "learned"),
+            "slow_learned_fast_learned": ("learned", "learned")}  # the last rebuilds PhaForce: a check of the split
+SOURCE = {"learned": "phaforce", "uniform": "phaforce_wo_pb"}
+
+
+class PhaForceSplitBelief(PhaForcePolicy):
+    """PhaForce whose Slow gates and Fast route each take the learned p_t or the uniform 1/K."""
+
+    name = "phaforce_split_belief"
+
+    def __init__(self, config, shapes, task, slow_belief, fast_belief):
+        super().__init__(config, shapes, task)
+        self.slow_belief, self.fast_belief = slow_belief, fast_belief
+        self._belief_mode = slow_belief
+
+    def phase_belief(self, phase_logits):
+        if self._belief_mode == "uniform":
+            return torch.full_like(phase_logits, 1.0 / phase_logits.shape[-1])
+        return torch.softmax(phase_logits, dim=-1)
+
+    def encode_obs(self, obs):
+        self._belief_mode = self.slow_belief
+        return super().encode_obs(obs)
+
+    def correct(self, obs, slow_action, chunk_index, chunk):
+        self._belief_mode = self.fast_belief
+        return super().correct(obs, slow_action, chunk_index, chunk)
+
+
+def compose(demo_task, slow_belief, fast_belief, runs=Path("runs")):
+    paths = {b: runs / f"{SOURCE[b]}_{demo_task}" / "policy.pt" for b in (slow_belief, fast_belief)}
+    loaded = {b: load_policy(p)[0] for b, p in paths.items()}
+    slow_src, fast_src = loaded[slow_belief], loaded[fast_belief]
+    a, b = slow_src.state_dict(), fast_src.state_dict()
+    for key in a:
+        if key.startswith(("cap.", "normalizer.")) and not torch.equal(a[key], b[key]):
+            raise SystemExit(f"{paths[slow_belief]} and {paths[fast_belief]} differ in {key}: not the same CAP")
+    config = type(slow_src.config).from_dict({**slow_src.config.to_dict(), "phase_belief": "learned"})
+    policy = PhaForceSplitBelief(config, slow_src.shapes, slow_src.task, slow_belief, fast_belief)
+    state = {k: (b[k] if k.startswith("fast.") else a[k]) for k in a}
+    assert all(k.startswith(("cap.", "normalizer.", "fast.", *(m + "." for m in SLOW_MODULES))) for k in state), \
+        "a module neither Slow, Fast nor CAP"
+    policy.load_state_dict(state, strict=True)
+    return policy.eval().optimize_for_inference(), {k: str(v) for k, v in paths.items()}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("tasks", nargs="+")
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS)[:2], choices=list(VARIANTS))
+    p.add_argument("--trials", type=int, default=20)
+    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--out", default="results/diagnostics")
+    args = p.parse_args(argv)
+    for name in args.tasks:
+        spec = get_task(name)
+        for variant in args.variants:
+            jsonl = Path(args.out) / f"pb_isolation_{variant}_{name}.jsonl"
+            if summary_path(jsonl).exists():
+                print(f"{summary_path(jsonl)} exists: skipped")
+                continue
+            policy, sources = compose(spec.demo_task, *VARIANTS[variant])
+            header = {"command": "python " + shlex.join(sys.argv), "variant": variant,
+                      "slow_from": sources[VARIANTS[variant][0]], "fast_from": sources[VARIANTS[variant][1]]}
+            summary = evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, header=header,
+                               meta={"profile": "cpu", "train_task": spec.demo_task, **header})
+            print(f"{variant} on {name}: {summary['successes']}/{args.trials} -> {jsonl}")
+
+
+if __name__ == "__main__":
+    main()
