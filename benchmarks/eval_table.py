@@ -5,26 +5,18 @@
 One row per (method, profile); one column per task that any summary evaluated, in the registry's order.
 """
 
-import json
 import sys
-from pathlib import Path
 
 from phaforce_bench.registry import get_task, task_names
 from phaforce_bench.stats import format_rate
+from phaforce_bench.tables import RecordError, load_summaries
 
 
 def load(paths):
-    rows = {}
-    for path in paths:
-        record = json.loads(Path(path).read_text())
-        if "run" not in record:
-            raise SystemExit(f"{path}: no run record (written before records existed): re-run the evaluation")
-        run, results = record["run"], record["results"]
-        key = (run["method"], run.get("profile") or "?")
-        if run["task"] in rows.setdefault(key, {}):
-            raise SystemExit(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
-        rows[key][run["task"]] = results
-    return rows
+    try:
+        return load_summaries(paths)
+    except RecordError as e:
+        raise SystemExit(str(e)) from None
 
 
 def main(paths):

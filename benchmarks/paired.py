@@ -2,6 +2,9 @@
 McNemar's exact test (two-sided binomial on the discordant pairs).
 
     python benchmarks/paired.py phaforce dp [--tasks charger usb drawer wipe-id wipe-ood] [--results results]
+
+A method is read from <results>/eval_<method>_<task>.jsonl; "folder/name" reads <results>/folder/eval_<name>_<task>.jsonl
+(e.g. diagnostics/slow_learned_fast_uniform, written by benchmarks/pb_isolation.py).
 """
 
 import argparse
@@ -20,7 +23,8 @@ def mcnemar_exact(only_a, only_b):
 
 
 def outcomes(results, method, task):
-    path = Path(results) / f"eval_{method}_{task}.jsonl"
+    folder, _, name = method.rpartition("/")
+    path = Path(results) / folder / f"eval_{name}_{task}.jsonl"
     if not path.exists():
         return None
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]

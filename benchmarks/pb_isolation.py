@@ -9,7 +9,13 @@ one run and the Fast corrector of the other compose into a policy either run cou
     slow=learned, fast=uniform : PhaForce's gated Slow + w/o PB's corrector, routed with 1/K
     slow=uniform, fast=learned : w/o PB's Slow (uniform gates) + PhaForce's corrector, routed with p_t
 
-Each is evaluated on the same 20 seeds as the registered methods (records under results/diagnostics/):
+--fast-scale S adds PhaForce itself with its routed residual delta_xi_t multiplied by S at test time: the uniform
+belief also shrinks the correction (each channel gets 1/K of c_t for each phase allowing it, and the teacher mix is
+1/K of each teacher), so S = 1/K asks whether the smaller correction, rather than the lost phase information, is
+what helps.
+
+Each is evaluated on the same 20 seeds as the registered methods (records results/diagnostics/eval_<variant>_<task>.jsonl,
+compared by `python benchmarks/paired.py phaforce diagnostics/<variant>`):
 
     python benchmarks/pb_isolation.py usb [--trials 20 --seed 1000]
     python benchmarks/pb_isolation.py wipe-id wipe-ood
@@ -37,9 +43,9 @@ class PhaForceSplitBelief(PhaForcePolicy):
 
     name = "phaforce_split_belief"
 
-    def __init__(self, config, shapes, task, slow_belief, fast_belief):
+    def __init__(self, config, shapes, task, slow_belief, fast_belief, fast_scale=1.0):
         super().__init__(config, shapes, task)
-        self.slow_belief, self.fast_belief = slow_belief, fast_belief
+        self.slow_belief, self.fast_belief, self.fast_scale = slow_belief, fast_belief, fast_scale
         self._belief_mode = slow_belief
 
     def phase_belief(self, phase_logits):
@@ -53,10 +59,13 @@ class PhaForceSplitBelief(PhaForcePolicy):
 
     def correct(self, obs, slow_action, chunk_index, chunk):
         self._belief_mode = self.fast_belief
-        return super().correct(obs, slow_action, chunk_index, chunk)
+        out = super().correct(obs, slow_action, chunk_index, chunk)
+        if out.delta_xi is not None:
+            out.delta_xi = self.fast_scale * out.delta_xi
+        return out
 
 
-def compose(demo_task, slow_belief, fast_belief, runs=Path("runs")):
+def compose(demo_task, slow_belief, fast_belief, runs=Path("runs"), fast_scale=1.0):
     paths = {b: runs / f"{SOURCE[b]}_{demo_task}" / "policy.pt" for b in (slow_belief, fast_belief)}
     loaded = {b: load_policy(p)[0] for b, p in paths.items()}
     slow_src, fast_src = loaded[slow_belief], loaded[fast_belief]
@@ -65,7 +74,7 @@ def compose(demo_task, slow_belief, fast_belief, runs=Path("runs")):
         if key.startswith(("cap.", "normalizer.")) and not torch.equal(a[key], b[key]):
             raise SystemExit(f"{paths[slow_belief]} and {paths[fast_belief]} differ in {key}: not the same CAP")
     config = type(slow_src.config).from_dict({**slow_src.config.to_dict(), "phase_belief": "learned"})
-    policy = PhaForceSplitBelief(config, slow_src.shapes, slow_src.task, slow_belief, fast_belief)
+    policy = PhaForceSplitBelief(config, slow_src.shapes, slow_src.task, slow_belief, fast_belief, fast_scale)
     state = {k: (b[k] if k.startswith("fast.") else a[k]) for k in a}
     assert all(k.startswith(("cap.", "normalizer.", "fast.", *(m + "." for m in SLOW_MODULES))) for k in state), \
         "a module neither Slow, Fast nor CAP"
@@ -76,21 +85,25 @@ def compose(demo_task, slow_belief, fast_belief, runs=Path("runs")):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("tasks", nargs="+")
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS)[:2], choices=list(VARIANTS))
+    p.add_argument("--variants", nargs="*", default=list(VARIANTS)[:2], choices=list(VARIANTS))
     p.add_argument("--trials", type=int, default=20)
     p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--fast-scale", type=float, help="also PhaForce with delta_xi_t scaled by this at test time")
     p.add_argument("--out", default="results/diagnostics")
     args = p.parse_args(argv)
+    variants = {v: VARIANTS[v] + (1.0,) for v in args.variants}
+    if args.fast_scale is not None:
+        variants[f"fast_scaled_{args.fast_scale:g}"] = ("learned", "learned", args.fast_scale)
     for name in args.tasks:
         spec = get_task(name)
-        for variant in args.variants:
-            jsonl = Path(args.out) / f"pb_isolation_{variant}_{name}.jsonl"
+        for variant, (slow_belief, fast_belief, scale) in variants.items():
+            jsonl = Path(args.out) / f"eval_{variant}_{name}.jsonl"
             if summary_path(jsonl).exists():
                 print(f"{summary_path(jsonl)} exists: skipped")
                 continue
-            policy, sources = compose(spec.demo_task, *VARIANTS[variant])
-            header = {"command": "python " + shlex.join(sys.argv), "variant": variant,
-                      "slow_from": sources[VARIANTS[variant][0]], "fast_from": sources[VARIANTS[variant][1]]}
+            policy, sources = compose(spec.demo_task, slow_belief, fast_belief, fast_scale=scale)
+            header = {"command": "python " + shlex.join(sys.argv), "variant": variant, "fast_scale": scale,
+                      "slow_from": sources[slow_belief], "fast_from": sources[fast_belief]}
             summary = evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, header=header,
                                meta={"profile": "cpu", "train_task": spec.demo_task, **header})
             print(f"{variant} on {name}: {summary['successes']}/{args.trials} -> {jsonl}")

@@ -1,0 +1,267 @@
+"""The paper's tables built from evaluation records, in Markdown, CSV and LaTeX (booktabs).
+
+    summaries = load_summaries(Path("results").glob("eval_*.summary.json"))
+    table = main_table(summaries)                # Table "main": SR per task and the average
+    print(to_markdown(table)); to_csv(table); to_latex(table)
+    wiping_table(summaries, "wipe-ood"), ablation_table(summaries)
+    paper_main_table(), paper_wiping_table("wipe-ood"), paper_ablation_table()   # the paper's, laid out alike
+
+Every cell comes from a summary's record (`phaforce-bench eval`'s <name>.summary.json: the run record names the
+method, profile and task); the paper's numbers (phaforce_bench.paper_results) are separate tables, never mixed in.
+Success-rate cells carry the 95 % Wilson interval in Markdown and CSV (20 trials make them wide); LaTeX, like the
+paper, prints the rate alone.
+"""
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from phaforce_bench import paper_results
+from phaforce_bench.stats import wilson_interval
+
+TASKS = paper_results.TASK_COLUMNS
+TASK_LABELS = {"charger": "Charger", "usb": "USB", "drawer": "Drawer", "wipe-id": "Wipe-ID", "wipe-ood": "Wipe-OOD"}
+METHOD_LABELS = {"dp": "DP", "dp_force": "DP (force-concat)", "rdp": "RDP", "phaforce": "PhaForce",
+                 "phaforce_wo_pb": "PhaForce (w/o PB)", "phaforce_wo_ori": "PhaForce (w/o ORI)",
+                 "phaforce_wo_fast": "PhaForce (w/o Fast)"}
+MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
+WIPING_METHODS = ("dp", "dp_force", "rdp", "phaforce_wo_fast", "phaforce")
+ABLATION_METHODS = ("phaforce_wo_pb", "phaforce_wo_ori", "phaforce_wo_fast", "phaforce")
+MISSING = "-"
+
+
+@dataclass
+class Table:
+    """A table in two forms: `cells` as printed (Markdown / LaTeX) and `values` as numbers for CSV.
+
+    values: one dict per row, column key -> number, string or None (the CSV's columns are `csv_columns`)."""
+
+    name: str
+    caption: str
+    header: list
+    cells: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    csv_columns: list = field(default_factory=list)
+
+    def add(self, markdown, values, latex=None):
+        self.cells.append({"markdown": markdown, "latex": markdown if latex is None else latex})
+        self.values.append(values)
+
+
+class RecordError(ValueError):
+    """A summary file that cannot be read into a table (named, with what was expected)."""
+
+
+def load_summaries(paths):
+    """{(method, profile): {task: results}} of `eval` summary files; a second evaluation of one (method, profile,
+    task) or a summary without a run record is an error naming the file."""
+    out = {}
+    for path in sorted(Path(p) for p in paths):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise RecordError(f"{path}: not a readable summary JSON ({e})") from None
+        if "run" not in record or "results" not in record:
+            raise RecordError(f"{path}: no run record (written before records existed): re-run the evaluation")
+        run, results = record["run"], record["results"]
+        key = (run["method"], run.get("profile") or "?")
+        if run["task"] in out.setdefault(key, {}):
+            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
+        out[key][run["task"]] = results
+    return out
+
+
+def _by_method(summaries, profile=None):
+    """method -> {task: results}, for one profile (the only one present if None; several are an error)."""
+    profiles = sorted({p for _, p in summaries})
+    if profile is None and len(profiles) > 1:
+        raise RecordError(f"summaries of several profiles {profiles}: name the one to tabulate")
+    profile = profile or (profiles[0] if profiles else None)
+    return {m: by_task for (m, p), by_task in summaries.items() if p == profile}
+
+
+def _label(method):
+    return METHOD_LABELS.get(method, method)
+
+
+def _sr(results):
+    """(display cell, LaTeX cell, CSV values) of a results dict's success rate."""
+    k, n = results["successes"], results["trials"]
+    lo, hi = wilson_interval(k, n)
+    return (f"{100 * k / n:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]", f"{100 * k / n:.0f}",
+            {"sr": 100 * k / n, "sr_lo": 100 * lo, "sr_hi": 100 * hi, "successes": k, "trials": n})
+
+
+RATE_KEYS = ("sr", "sr_lo", "sr_hi", "successes", "trials")
+
+
+def _rate_cells(method, by_task, tasks, values):
+    """The method's label and its success-rate cell on each of `tasks` ("-" where not evaluated), in Markdown and
+    LaTeX; fills values[f"{task}_{key}"]. Returns (markdown cells, LaTeX cells, the rates present)."""
+    row, latex, rates = [_label(method)], [_label(method)], []
+    for t in tasks:
+        cell = tex = MISSING
+        if t in by_task:
+            cell, tex, v = _sr(by_task[t])
+            rates.append(v["sr"])
+            values.update({f"{t}_{k}": x for k, x in v.items()})
+        row.append(cell)
+        latex.append(tex)
+    return row, latex, rates
+
+
+def _ordered(methods, wanted):
+    """The paper's rows in its order, then any other method present (e.g. one registered from outside) by name;
+    the ablation variants appear only in the tables that list them."""
+    others = set(methods) - set(wanted) - set(ABLATION_METHODS)
+    return list(wanted) + sorted(others)
+
+
+def main_table(summaries, profile=None, methods=None):
+    """The paper's Table "main": success rate (%) per task and the average (over the five tasks, "-" if one is
+    missing), with the Wilson interval in brackets."""
+    by_method = _by_method(summaries, profile)
+    methods = _ordered(by_method, MAIN_METHODS) if methods is None else list(methods)
+    table = Table("main", "Success rate (%) per task, 20 trials each; [95 % Wilson interval].",
+                  ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in TASKS for k in RATE_KEYS] + ["avg_sr"])
+    for method in methods:
+        values = {"method": method}
+        row, latex, rates = _rate_cells(method, by_method.get(method, {}), TASKS, values)
+        avg = sum(rates) / len(rates) if len(rates) == len(TASKS) else None
+        values["avg_sr"] = avg
+        cell = f"{avg:.0f}" if avg is not None else MISSING
+        table.add(row + [cell], values, latex + [cell])
+    return table
+
+
+def _wiping_cells(sr, score, force, over, under):
+    """The paper prints score and under-pressure as "--" where no trial succeeded."""
+    def num(x, fmt):
+        return MISSING if x is None else fmt.format(x)
+    def pct(x):  # 0.22 % stays 0.22 %, 21.5 % prints 21.5 %
+        return MISSING if x is None else f"{x:.2f}%" if x < 1 else f"{x:.1f}%"
+    failed = sr == 0
+    return [num(force, "{:.1f}"), pct(over), MISSING if failed else pct(under), MISSING if failed else num(score, "{:.2f}")]
+
+
+def wiping_table(summaries, task, profile=None, methods=None):
+    """The paper's wiping table for `task` (wipe-id / wipe-ood): SR, wiping score, mean F_n, over- and
+    under-pressure ratios (score and under-pressure "-" where SR = 0, as the paper prints them)."""
+    by_method = _by_method(summaries, profile)
+    methods = _ordered(by_method, WIPING_METHODS) if methods is None else list(methods)
+    table = Table(f"wiping_{task}", f"{TASK_LABELS.get(task, task)}: success rate (%), wiping score, mean normal force "
+                  f"F_n (N) and the share of wiping steps above 25 N (over) and below 2.5 N (under).",
+                  ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
+                  csv_columns=["method", "sr", "sr_lo", "sr_hi", "successes", "trials", "wiping_score",
+                               "mean_normal_force", "over_pressure_pct", "under_pressure_pct"])
+    for method in methods:
+        results = by_method.get(method, {}).get(task)
+        if results is None:
+            table.add([_label(method)] + [MISSING] * 5, {"method": method})
+            continue
+        cell, tex, values = _sr(results)
+        m = results["metrics"]
+        over, under = 100 * m["over_pressure_ratio"], 100 * m["under_pressure_ratio"]
+        force_c, over_c, under_c, score_c = _wiping_cells(values["sr"], m["wiping_score"], m["mean_normal_force"],
+                                                          over, under)
+        table.add([_label(method), cell, score_c, force_c, over_c, under_c],
+                  {"method": method, **values, "wiping_score": m["wiping_score"],
+                   "mean_normal_force": m["mean_normal_force"], "over_pressure_pct": over, "under_pressure_pct": under},
+                  [_label(method), tex, score_c, force_c, over_c, under_c])
+    return table
+
+
+def ablation_table(summaries, profile=None):
+    """The paper's Table "ablation": USB SR, Wipe-OOD SR and the Wipe-OOD wiping score of the variants."""
+    by_method = _by_method(summaries, profile)
+    table = Table("ablation", "Ablations: success rate (%) on USB and Wipe-OOD, and the Wipe-OOD wiping score.",
+                  ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in ("usb", "wipe-ood") for k in RATE_KEYS]
+                  + ["wipe-ood_wiping_score"])
+    for method in ABLATION_METHODS:
+        by_task, values = by_method.get(method, {}), {"method": method}
+        row, latex, _ = _rate_cells(method, by_task, ("usb", "wipe-ood"), values)
+        ood = by_task.get("wipe-ood")
+        score = ood["metrics"]["wiping_score"] if ood and ood["successes"] else None
+        values["wipe-ood_wiping_score"] = score
+        cell = f"{score:.2f}" if score is not None else MISSING
+        table.add(row + [cell], values, latex + [cell])
+    return table
+
+
+# ----------------------------------------------------------------------------------------------- the paper's
+def _paper(name, caption, header, rows, csv_columns, values):
+    table = Table(name, caption + " The paper's numbers (real robot), not this benchmark's.", header,
+                  csv_columns=csv_columns)
+    for row, v in zip(rows, values):
+        table.add(row, v)
+    return table
+
+
+def paper_main_table():
+    rows, values = [], []
+    for method, sr in paper_results.MAIN.items():
+        rows.append([_label(method)] + [f"{sr[t]}" for t in TASKS] + [f"{sr['avg']}"])
+        values.append({"method": method, **{f"{t}_sr": sr[t] for t in TASKS}, "avg_sr": sr["avg"]})
+    return _paper("paper_main", "Success rate (%) per task.", ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
+                  rows, ["method"] + [f"{t}_sr" for t in TASKS] + ["avg_sr"], values)
+
+
+def paper_wiping_table(task):
+    rows, values = [], []
+    for method, (sr, score, force, over, under) in paper_results.WIPING[task].items():
+        force_c, over_c, under_c, score_c = _wiping_cells(sr, score, force, over, under)
+        rows.append([_label(method), f"{sr}", score_c, force_c, over_c, under_c])
+        values.append({"method": method, "sr": sr, "wiping_score": score, "mean_normal_force": force,
+                       "over_pressure_pct": over, "under_pressure_pct": under})
+    return _paper(f"paper_wiping_{task}", f"{TASK_LABELS[task]}.", ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
+                  rows, ["method", "sr", "wiping_score", "mean_normal_force", "over_pressure_pct",
+                         "under_pressure_pct"], values)
+
+
+def paper_ablation_table():
+    rows, values = [], []
+    for method, (usb, ood, score) in paper_results.ABLATION.items():
+        rows.append([_label(method), f"{usb}", f"{ood}", MISSING if score is None else f"{score:.2f}"])
+        values.append({"method": method, "usb_sr": usb, "wipe-ood_sr": ood, "wipe-ood_wiping_score": score})
+    return _paper("paper_ablation", "Ablations.", ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"], rows,
+                  ["method", "usb_sr", "wipe-ood_sr", "wipe-ood_wiping_score"], values)
+
+
+# ------------------------------------------------------------------------------------------------ rendering
+def to_markdown(table):
+    lines = ["| " + " | ".join(table.header) + " |", "|" + "---|" * len(table.header)]
+    lines += ["| " + " | ".join(row["markdown"]) + " |" for row in table.cells]
+    return "\n".join(lines)
+
+
+def to_csv(table):
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=table.csv_columns, extrasaction="raise", lineterminator="\n")
+    writer.writeheader()
+    for values in table.values:
+        writer.writerow({k: ("" if v is None else v) for k, v in values.items()})
+    return out.getvalue()
+
+
+def _tex(text):
+    for char in "&_#%":
+        text = text.replace(char, "\\" + char)
+    return text
+
+
+def _tex_header(text):
+    return r"$\overline{F_n}$ (N)" if text == "F_n (N)" else _tex(text)
+
+
+def to_latex(table):
+    """A booktabs tabular (\\toprule / \\midrule / \\bottomrule), first column left, the rest centred."""
+    lines = [r"\begin{tabular}{l" + "c" * (len(table.header) - 1) + "}", r"\toprule",
+             " & ".join(rf"\textbf{{{_tex_header(h)}}}" for h in table.header) + r" \\",
+             r"\midrule"]
+    lines += [" & ".join(_tex(c) for c in row["latex"]) + r" \\" for row in table.cells]
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines)

@@ -1,0 +1,114 @@
+"""The paper's tables from evaluation records: layouts, intervals, the paper's '--' rule, the three formats, and
+the paper's own numbers kept apart."""
+
+import csv
+import io
+import json
+
+import pytest
+
+from phaforce_bench import paper_results
+from phaforce_bench.stats import wilson_interval
+from phaforce_bench.tables import (RecordError, ablation_table, load_summaries, main_table, paper_ablation_table,
+                                   paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
+
+WIPING = {"wiping_score": 0.5, "mean_normal_force": 12.34, "over_pressure_ratio": 0.045, "under_pressure_ratio": 0.0022}
+
+
+def summary(folder, method, task, successes, trials=20, profile="cpu", metrics=None):
+    path = folder / f"eval_{method}_{task}.summary.json"
+    results = {"task": task, "trials": trials, "successes": successes, "success_rate": successes / trials,
+               "metrics": metrics if metrics is not None else (WIPING if task.startswith("wipe") else {}),
+               "failures_by_phase_reached": {}}
+    path.write_text(json.dumps({"run": {"method": method, "profile": profile, "task": task}, "results": results}))
+    return path
+
+
+@pytest.fixture
+def records(tmp_path):
+    for task, k in zip(("charger", "usb", "drawer", "wipe-id", "wipe-ood"), (12, 8, 17, 8, 0)):
+        summary(tmp_path, "dp", task, k)
+    summary(tmp_path, "phaforce", "usb", 13)
+    summary(tmp_path, "phaforce_wo_pb", "usb", 5)
+    summary(tmp_path, "phaforce_wo_pb", "wipe-ood", 3)
+    summary(tmp_path, "my_method", "charger", 20)
+    return load_summaries(tmp_path.glob("*.summary.json"))
+
+
+def rows(table):
+    return {r["markdown"][0]: r["markdown"][1:] for r in table.cells}
+
+
+def test_the_main_table_has_the_papers_columns_intervals_and_an_average_only_over_all_five_tasks(records):
+    table = main_table(records)
+    assert table.header == ["Method", "Charger", "USB", "Drawer", "Wipe-ID", "Wipe-OOD", "Avg"]
+    r = rows(table)
+    assert list(r)[:4] == ["DP", "DP (force-concat)", "RDP", "PhaForce"]  # the paper's rows, in its order
+    assert "my_method" in r and "PhaForce (w/o PB)" not in r  # outside methods listed; ablations have their table
+    lo, hi = wilson_interval(12, 20)
+    assert r["DP"][0] == f"60 [{100 * lo:.0f}, {100 * hi:.0f}]"
+    assert r["DP"][-1] == f"{(60 + 40 + 85 + 40 + 0) / 5:.0f}"
+    assert r["PhaForce"][1] == "65 [43, 82]" and r["PhaForce"][-1] == "-"  # one task only: no average
+    assert r["RDP"] == ["-"] * 6  # not evaluated: shown missing, not zero
+
+
+def test_wiping_cells_follow_the_papers_dash_where_no_trial_succeeded(records):
+    r = rows(wiping_table(records, "wipe-ood"))
+    assert r["DP"] == ["0 [0, 16]", "-", "12.3", "4.5%", "-"]  # score and under-pressure "--" at SR 0
+    r = rows(wiping_table(records, "wipe-id"))
+    assert r["DP"] == ["40 [22, 61]", "0.50", "12.3", "4.5%", "0.22%"]
+
+
+def test_the_ablation_table_lists_the_three_variants_and_the_full_method(records):
+    table = ablation_table(records)
+    assert [row["markdown"][0] for row in table.cells] == ["PhaForce (w/o PB)", "PhaForce (w/o ORI)",
+                                                           "PhaForce (w/o Fast)", "PhaForce"]
+    r = rows(table)
+    assert r["PhaForce (w/o PB)"] == ["25 [11, 47]", "15 [5, 36]", "0.50"]
+    assert r["PhaForce"] == ["65 [43, 82]", "-", "-"]
+
+
+def test_csv_carries_the_numbers_and_latex_is_booktabs_with_escapes(records):
+    table = wiping_table(records, "wipe-id")
+    parsed = list(csv.DictReader(io.StringIO(to_csv(table))))
+    dp = next(r for r in parsed if r["method"] == "dp")
+    assert float(dp["sr"]) == 40 and float(dp["mean_normal_force"]) == 12.34 and int(dp["successes"]) == 8
+    assert float(dp["under_pressure_pct"]) == pytest.approx(0.22)
+    tex = to_latex(table)
+    assert tex.startswith(r"\begin{tabular}{lccccc}") and tex.endswith(r"\end{tabular}")
+    assert [line for line in tex.splitlines() if line in (r"\toprule", r"\midrule", r"\bottomrule")] == \
+        [r"\toprule", r"\midrule", r"\bottomrule"]
+    assert r"DP & 40 & 0.50 & 12.3 & 4.5\% & 0.22\% \\" in tex  # LaTeX prints the rate alone, like the paper
+    assert r"$\overline{F_n}$" in tex
+    md = to_markdown(table)
+    assert md.splitlines()[0] == "| Method | SR | Score | F_n (N) | Over | Under |"
+
+
+def test_the_papers_tables_hold_the_papers_numbers_in_the_same_layout(records):
+    assert to_markdown(paper_main_table()).splitlines()[0] == to_markdown(main_table(records)).splitlines()[0]
+    r = rows(paper_main_table())
+    assert r["PhaForce"] == ["80", "85", "85", "95", "85", "86"] and r["RDP"][-1] == "66"
+    r = rows(paper_wiping_table("wipe-ood"))
+    assert r["RDP"] == ["75", "0.65", "9.2", "7.2%", "0.22%"] and r["DP"] == ["0", "-", "46.2", "85.3%", "-"]
+    assert rows(paper_ablation_table())["PhaForce (w/o PB)"] == ["25", "45", "0.60"]
+    assert "not this benchmark's" in paper_main_table().caption
+    for method, sr in paper_results.MAIN.items():  # the paper's averages are the means of its rows
+        assert abs(sum(sr[t] for t in paper_results.TASK_COLUMNS) / 5 - sr["avg"]) <= 0.5, method
+
+
+def test_summaries_that_cannot_make_a_table_are_named(tmp_path):
+    summary(tmp_path, "dp", "usb", 3)
+    (tmp_path / "copy.summary.json").write_text((tmp_path / "eval_dp_usb.summary.json").read_text())
+    with pytest.raises(RecordError, match=r"eval_dp_usb.summary.json: a second evaluation of dp \(cpu\) on usb"):
+        load_summaries(sorted(tmp_path.glob("*.summary.json")))
+    old = tmp_path / "old.summary.json"
+    old.write_text(json.dumps({"results": {}}))
+    with pytest.raises(RecordError, match="old.summary.json: no run record"):
+        load_summaries([old])
+    bad = tmp_path / "bad.summary.json"
+    bad.write_text("{")
+    with pytest.raises(RecordError, match="bad.summary.json: not a readable summary JSON"):
+        load_summaries([bad])
+    mixed = {("dp", "cpu"): {}, ("dp", "quick"): {}}
+    with pytest.raises(RecordError, match=r"several profiles \['cpu', 'quick'\]"):
+        main_table(mixed)
