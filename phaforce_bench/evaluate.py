@@ -126,6 +126,8 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
             row = {"trial": i, "seed": seed + i, "success": bool(episode.success), "length": episode.length,
                    "termination_reason": episode.termination_reason, "phase_reached": reached,
                    "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
+                   "failure_mode": (spec.failure_mode(episode.evaluations, phases)
+                                    if spec.failure_mode and not episode.success else None),
                    "metrics": metrics, "run": record}
             results.append(row)
             lines.append(json.dumps(row))
@@ -143,6 +145,8 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     summary = {"task": spec.name, "trials": trials, "successes": k, "success_rate": k / trials, "wilson95": [lo, hi],
                "metrics": {m: float(np.nanmean([r["metrics"][m] for r in results])) for m in results[0]["metrics"]},
                "failures_by_phase_reached": {p: n for p, n in failed_in.items() if n}}
+    if spec.failure_modes:  # the task's own classification of its failed trials (e.g. the plug-in modes)
+        summary["failure_modes"] = {m: sum(1 for r in results if r["failure_mode"] == m) for m in spec.failure_modes}
     if out:
         atomic_write_text(out, "\n".join(lines) + "\n")
         atomic_write_json(summary_path(out), {**(header or {}), "run": record, "results": summary})

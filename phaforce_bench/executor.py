@@ -5,7 +5,10 @@ to t; its chunk a_{t:t+H_a-1} becomes available only at t + L (simulated planner
 L = 3 steps = 125 ms, the paper's ~120 ms). Until then the previous chunk keeps executing. When the
 fresh chunk arrives, its first L steps are discarded (latency matching, as in UMI / RDP): they were
 planned for instants that have already passed, so execution resumes at chunk index L. At the very
-start there is no previous chunk and the arm holds its initial pose for those L steps.
+start there is no previous chunk and the arm holds its initial pose for those L steps, and the gripper
+its opening; if it starts holding the task's object (its opening below TaskSpec.gripper_held_below, the
+plug-in tasks), it stays closed on it at the task's closed level: commanding the measured opening of a
+held object ends the squeeze (the plug slid 17 mm in the fingers during the hold until this was fixed).
 
 The chunk a method plans is a phaforce_bench.policy.Chunk: its actions and an optional payload. The
 executor keeps the chunk actually executing (after latency matching) and hands it, with the index of
@@ -80,8 +83,10 @@ class SlowFastActor:
         self.history = []
         self.chunk, self.chunk_start = None, 0  # the chunk being executed and the step it was planned at
         self.pending = None  # (chunk, planned_at): computed, not yet available
-        pos, quat, width = obs["tcp_pose"][:3], obs["tcp_pose"][3:], obs["gripper_width"]
-        self.hold = np.concatenate((pos, quat, np.atleast_1d(width)))
+        pos, quat, width = obs["tcp_pose"][:3], obs["tcp_pose"][3:], np.atleast_1d(obs["gripper_width"])
+        if self.held_below and width[0] < self.held_below:  # holding the object: keep squeezing it
+            width = np.array([min(self.spec.gripper_levels, default=0.0)])
+        self.hold = np.concatenate((pos, quat, width))
         self.records = {k: [] for k in ("slow_action", "executed_action", "chunk_index", "contact_prob",
                                         "phase_belief", "delta_xi", "offset", "plan_step")}
 

@@ -108,6 +108,8 @@ class TaskSpec:
         env_kwargs: keyword arguments of the environment that define this task variant.
         metrics: names of the per-episode metrics `episode_metrics` returns.
         episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
+        failure_modes: names of the ways a trial of the task can fail, which `failure_mode` tells apart.
+        failure_mode: (evaluations, phase labels) -> one of failure_modes for a failed trial, None for a success.
         gym_id: Gymnasium id under the phaforce_bench/ namespace (registered when robosuite_tasks is imported).
         description: one line for tables and docs.
         validity_checks: ValidityChecks beyond the expert's success (force being necessary, ...).
@@ -130,6 +132,8 @@ class TaskSpec:
     env_kwargs: dict = field(default_factory=dict)
     metrics: tuple = ()
     episode_metrics: Optional[Callable] = None
+    failure_modes: tuple = ()
+    failure_mode: Optional[Callable] = None
     gym_id: str = ""
     description: str = ""
     validity_checks: tuple = ()

@@ -192,6 +192,28 @@ def ablation_table(summaries, profile=None):
     return table
 
 
+def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
+    """Failed trials per failure mode (the task's own classification, e.g. robosuite_tasks/plug_in/metrics.py),
+    one row per method, one column per (task, mode); "-" where a summary predates the classification."""
+    by_method = _by_method(summaries, profile)
+    modes = {t: [] for t in tasks}  # in the task's declared order, as the summaries list them
+    for by_task in by_method.values():
+        for t in tasks:
+            modes[t] += [m for m in by_task.get(t, {}).get("failure_modes", {}) if m not in modes[t]]
+    columns = [(t, m) for t in tasks for m in modes[t]]
+    table = Table("failure_modes", "Failed trials by failure mode, classified from each trial's trajectory.",
+                  ["Method"] + [f"{TASK_LABELS.get(t, t)}: {m.replace('_', ' ')}" for t, m in columns],
+                  csv_columns=["method"] + [f"{t}_{m}" for t, m in columns])
+    for method in _ordered(by_method, MAIN_METHODS) + [m for m in ABLATION_METHODS if m in by_method]:
+        by_task, values, row = by_method.get(method, {}), {"method": method}, [_label(method)]
+        for t, m in columns:
+            count = by_task.get(t, {}).get("failure_modes", {}).get(m)
+            values[f"{t}_{m}"] = count
+            row.append(MISSING if count is None else str(count))
+        table.add(row, values)
+    return table
+
+
 # ----------------------------------------------------------------------------------------------- the paper's
 def _paper(name, caption, header, rows, csv_columns, values):
     table = Table(name, caption + " The paper's numbers (real robot), not this benchmark's.", header,

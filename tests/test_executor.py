@@ -151,3 +151,21 @@ def test_a_policy_commanding_levels_executes_only_the_tasks_declared_gripper_lev
     assert {round(a[7], 6) for a in rec["executed_action"]} <= {0.08, 0.0}
     slow = np.array(rec["slow_action"])[:, 7]
     np.testing.assert_array_equal(np.array(rec["executed_action"])[:, 7], np.where(slow > 0.04, 0.08, 0.0))
+
+
+def test_the_start_hold_keeps_a_held_object_squeezed_and_an_empty_gripper_where_it_is():
+    """Before the first chunk arrives the gripper keeps the grip the episode starts with: the plug-in tasks start
+    with the plug squeezed (commanding its measured opening released it: it slid 17 mm in the fingers)."""
+    usb = get_task("usb")
+    env = usb.make_env("state")
+    try:
+        policy = ChunkPolicy()
+        episode, rec = run_episode(env, usb, policy, seed=1001, max_steps=3)
+        assert all(a[7] == min(usb.gripper_levels) for a in rec["executed_action"])  # closed on the plug
+        assert max(e["in_hand_shift"] for e in episode.evaluations) < 1e-3  # m: it has not slipped
+        assert usb.failure_mode(episode.evaluations, None) is not None  # (a failed trial: it has a mode)
+    finally:
+        env.close()
+    actor = SlowFastActor(ChunkPolicy(), get_task("drawer"))
+    actor.reset({"tcp_pose": np.array([0.4, 0, 1.0, 1.0, 0, 0, 0]), "gripper_width": np.array([0.05])})
+    assert actor.hold[7] == 0.05  # not holding anything (open wider than held_below): its opening, unchanged

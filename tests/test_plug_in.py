@@ -287,3 +287,19 @@ def test_gymnasium_make_builds_the_usb_task():
     obs, reward, terminated, truncated, info = env.step(action)
     assert not terminated and reward == 0.0 and "insertion_depth" in info["evaluate"]
     env.close()
+
+
+def test_failed_plug_in_trials_are_classified_by_their_trajectory():
+    from robosuite_tasks.plug_in.metrics import plug_in_failure_mode
+
+    def step(depth=0.0, lateral=0.02, shift=0.0001, rotation=0.2, success=False):
+        return {"success": success, "insertion_depth": depth, "full_depth": 0.012, "lateral_error": lateral,
+                "in_hand_shift": shift, "in_hand_rotation": rotation}
+
+    free = [step() for _ in range(5)]
+    assert plug_in_failure_mode(free + [step(success=True, depth=0.012, lateral=0.0)], None) is None
+    assert plug_in_failure_mode(free + [step(depth=-0.001, lateral=0.002)], None) == "stagnation"  # at the entrance
+    assert plug_in_failure_mode(free + [step(depth=0.008, lateral=0.0002)], None) == "partial_insertion"
+    assert plug_in_failure_mode(free[:2] + [step(shift=0.004)] + free[2:] + [step(depth=0.008)], None) == "slip"
+    assert plug_in_failure_mode(free + [step(rotation=6.0)], None) == "slip"  # turned in the grip
+    assert plug_in_failure_mode(free, None) == "other"  # never got near the hole

@@ -9,7 +9,8 @@ import pytest
 
 from phaforce_bench import paper_results
 from phaforce_bench.stats import wilson_interval
-from phaforce_bench.tables import (RecordError, ablation_table, load_summaries, main_table, paper_ablation_table,
+from phaforce_bench.tables import (RecordError, ablation_table, failure_mode_table, load_summaries, main_table,
+                                   paper_ablation_table,
                                    paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
 
 WIPING = {"wiping_score": 0.5, "mean_normal_force": 12.34, "over_pressure_ratio": 0.045, "under_pressure_ratio": 0.0022}
@@ -112,3 +113,17 @@ def test_summaries_that_cannot_make_a_table_are_named(tmp_path):
     mixed = {("dp", "cpu"): {}, ("dp", "quick"): {}}
     with pytest.raises(RecordError, match=r"several profiles \['cpu', 'quick'\]"):
         main_table(mixed)
+
+
+def test_the_failure_mode_table_counts_each_methods_failed_plug_in_trials_by_mode(tmp_path):
+    modes = {"slip": 1, "partial_insertion": 2, "stagnation": 4, "other": 0}
+    path = summary(tmp_path, "phaforce", "usb", 13)
+    record = json.loads(path.read_text())
+    record["results"]["failure_modes"] = modes
+    path.write_text(json.dumps(record))
+    summary(tmp_path, "dp", "usb", 10)  # evaluated before failure modes were recorded
+    table = failure_mode_table(load_summaries(tmp_path.glob("*.summary.json")))
+    assert table.header == ["Method", "USB: slip", "USB: partial insertion", "USB: stagnation", "USB: other"]
+    r = rows(table)
+    assert r["PhaForce"] == ["1", "2", "4", "0"] and r["DP"] == ["-"] * 4
+    assert sum(modes.values()) == 20 - 13  # (the fixture's counts add up to the failed trials)

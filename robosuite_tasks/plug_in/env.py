@@ -227,12 +227,24 @@ class PlugInEnv(ContactRichEnv):
         q = self._insertion_quantities()
         return q["depth_error"] <= SUCCESS_DEPTH_TOL and q["axis_angle_error"] <= SUCCESS_AXIS_TOL_DEG
 
+    def in_hand_slip(self):
+        """How far the plug has moved in the grip since the reset: (shift (m), rotation (deg)) of its pose in the
+        TCP frame against the reset's in-hand offset."""
+        pos, rot = self.plug_pose()
+        tcp_pos, tcp_quat = self.tcp_pose()
+        r_tcp = quat_to_mat(tcp_quat)
+        shift = np.linalg.norm(r_tcp.T @ (pos - tcp_pos) - self.in_hand_pos)
+        turned = quat_to_mat(self.in_hand_quat).T @ r_tcp.T @ rot
+        angle = np.degrees(np.arccos(np.clip((np.trace(turned) - 1.0) / 2.0, -1.0, 1.0)))
+        return float(shift), float(angle)
+
     def evaluate(self):
         """Base dict (success, unstable) + insertion_depth, full_depth, depth_error (m), axis_angle_error (deg),
-        lateral_error (m), yaw_error (deg), pin_in_wall, penetration (m)."""
+        lateral_error (m), yaw_error (deg), pin_in_wall, penetration (m), in_hand_shift (m), in_hand_rotation (deg)."""
         out = super().evaluate()
         out.update(self._insertion_quantities())
         out["penetration"] = self.pin_penetration()
+        out["in_hand_shift"], out["in_hand_rotation"] = self.in_hand_slip()
         return out
 
 

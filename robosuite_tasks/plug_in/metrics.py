@@ -20,3 +20,34 @@ def plug_in_metrics(evaluations, phases):
         "recoveries": float(len(starts)),
         "max_penetration_mm": 1000.0 * max(e["penetration"] for e in evaluations),
     }
+
+
+# Failure modes of a plug-in trial (the paper describes them; evaluate() records one per failed trial), in the order
+# they are tested: a cause (slip) before its symptom (a pin that never went in).
+PLUG_IN_FAILURE_MODES = ("slip", "partial_insertion", "stagnation", "other")
+SLIP_SHIFT = 0.003  # m: the plug moved this far in the grip (the fingers hold it to ~1 mm in the demonstrations)
+SLIP_ROTATION_DEG = 5.0  # or turned this far in it (in-hand offsets at reset are at most a few degrees)
+IN_HOLE_FRACTION = 0.25  # final pin depth at least this share of the pin's length: it went in
+ENTRANCE_RADIUS = 0.005  # m: the pin tip this close to the hole axis at the end, not in: stuck at the entrance
+
+
+def plug_in_failure_mode(evaluations, phases):
+    """The failure mode of an unsuccessful plug-in trial from its evaluate() dicts (None for a success):
+
+    slip               the plug shifted > 3 mm or turned > 5 deg in the grip at some step;
+    partial_insertion  it ends in the hole (depth >= 25 % of the pin) but not seated within tolerance (depth or axis);
+    stagnation         it ends at the socket entrance (tip within 5 mm of the hole axis, not in): the paper's
+                       "stagnation at the socket entrance";
+    other              anything else (e.g. it never reached the socket).
+    """
+    last = evaluations[-1]
+    if last["success"]:
+        return None
+    if max(e["in_hand_shift"] for e in evaluations) > SLIP_SHIFT or \
+            max(e["in_hand_rotation"] for e in evaluations) > SLIP_ROTATION_DEG:
+        return "slip"
+    if last["insertion_depth"] >= IN_HOLE_FRACTION * last["full_depth"]:
+        return "partial_insertion"
+    if last["lateral_error"] <= ENTRANCE_RADIUS:
+        return "stagnation"
+    return "other"

@@ -18,7 +18,8 @@ from robosuite_tasks.plug_in.constants import (
     SEARCH_SUBSPACE,
 )
 from robosuite_tasks.plug_in.labels import label_plug_in
-from robosuite_tasks.plug_in.metrics import PLUG_IN_METRICS, plug_in_metrics
+from robosuite_tasks.plug_in.metrics import (PLUG_IN_FAILURE_MODES, PLUG_IN_METRICS, plug_in_failure_mode,
+                                             plug_in_metrics)
 
 PLUG_IN_PHASES = (
     Phase("approach"),
@@ -39,6 +40,8 @@ CHARGER = TaskSpec(
     gripper_held_below=0.03,  # measured: 17.9 mm on the plug throughout
     metrics=PLUG_IN_METRICS,
     episode_metrics=plug_in_metrics,
+    failure_modes=PLUG_IN_FAILURE_MODES,
+    failure_mode=plug_in_failure_mode,
     gym_id="ChargerPlugIn-v0",
     description="Charger plug-in: 12 x 6 mm pin, 0.5 mm clearance, socket pose randomised; seated and within 3 deg",
     validity_checks=(ValidityCheck(BLIND_INSERTION_LABEL, run="robosuite_tasks.plug_in.validity:blind_insertion"),),
