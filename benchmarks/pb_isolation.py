@@ -19,9 +19,11 @@ compared by `python benchmarks/paired.py phaforce diagnostics/<variant>`):
 
     python benchmarks/pb_isolation.py usb [--trials 20 --seed 1000]
     python benchmarks/pb_isolation.py wipe-id wipe-ood
+    python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood     # the Markdown table of the records
 """
 
 import argparse
+import json
 import shlex
 import sys
 from pathlib import Path
@@ -82,7 +84,38 @@ def compose(demo_task, slow_belief, fast_belief, runs=Path("runs"), fast_scale=1
     return policy.eval().optimize_for_inference(), {k: str(v) for k, v in paths.items()}
 
 
+def table(tasks, results=Path("results")):
+    """Successes of 20 per (Slow belief, Fast belief) on each task, from the registered methods' and the variants'
+    records; "-" where a record is missing."""
+    rows = [("learned", "learned", "phaforce", results / "eval_phaforce_{t}.summary.json"),
+            ("learned", "uniform", "", results / "diagnostics" / "eval_slow_learned_fast_uniform_{t}.summary.json"),
+            ("uniform", "learned", "", results / "diagnostics" / "eval_slow_uniform_fast_learned_{t}.summary.json"),
+            ("uniform", "uniform", "phaforce_wo_pb", results / "eval_phaforce_wo_pb_{t}.summary.json")]
+    for f in sorted((results / "diagnostics").glob("eval_fast_scaled_*_*.summary.json")):
+        scale = f.name[len("eval_fast_scaled_"):].split("_")[0]
+        if not any(r[2] == f"x{scale}" for r in rows):
+            rows.append(("learned", f"learned, delta_xi x {scale}", f"x{scale}",
+                         results / "diagnostics" / f"eval_fast_scaled_{scale}_{{t}}.summary.json"))
+    lines = ["| Slow gates' belief | Fast route's belief | " + " | ".join(tasks) + " |", "|---|---|" + "---|" * len(tasks)]
+    for slow, fast, name, pattern in rows:
+        cells = []
+        for t in tasks:
+            path = Path(str(pattern).format(t=t))
+            if path.exists():
+                r = json.loads(path.read_text())["results"]
+                cells.append(f"{r['successes']}/{r['trials']}")
+            else:
+                cells.append("-")
+        label = {"phaforce": " (PhaForce)", "phaforce_wo_pb": " (w/o PB)"}.get(name, "")
+        lines.append(f"| {slow} | {fast}{label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--table"]:
+        print(table(argv[1:]))
+        return
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("tasks", nargs="+")
     p.add_argument("--variants", nargs="*", default=list(VARIANTS)[:2], choices=list(VARIANTS))

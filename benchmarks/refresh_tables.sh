@@ -3,6 +3,7 @@
 cd "$(dirname "$0")/.."
 python benchmarks/eval_table.py results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
 python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
+python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood > /tmp/pb_table.md 2>/dev/null
 { python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori; do
     python benchmarks/paired.py phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
 python - <<'PY'
@@ -13,7 +14,8 @@ wiping = [l for l in full.splitlines() if l.startswith("- ") and "wiping score" 
 readme_table = (table + "\n\nWiping figures (mean over trials; F_n is the sponge-board normal force in the wiping phase):\n\n"
                 + "\n".join(wiping))
 blocks = {"RESULTS_TABLE": full, "MECHANISMS_TABLE": open("/tmp/mech_table.md").read().rstrip(),
-          "PAIRED_TABLES": open("/tmp/paired.md").read().rstrip(), "README_TABLE": readme_table}
+          "PAIRED_TABLES": open("/tmp/paired.md").read().rstrip(), "README_TABLE": readme_table,
+          "PB_ISOLATION_TABLE": open("/tmp/pb_table.md").read().rstrip()}
 for p in ("BENCHMARKS.md", "README.md"):
     s = open(p).read()
     for key, text in blocks.items():

@@ -142,6 +142,21 @@ def _cmd_plot(args):
     print(f"wrote {args.out}")
 
 
+def _cmd_tables(args):
+    from phaforce_bench.tables import all_tables, load_summaries, summary_files, to_markdown, write_tables
+
+    summaries = load_summaries(summary_files(args.results))
+    ours, paper = all_tables(summaries, args.profile)
+    if args.out:
+        write_tables(ours + paper, args.out)
+    for heading, tables in (("This benchmark (simulation)", ours), ("The paper (real robot), for comparison", paper)):
+        print(f"## {heading}\n")
+        for table in tables:
+            print(f"{table.caption}\n\n{to_markdown(table)}\n")
+    if args.out:
+        print(f"wrote {len(ours) + len(paper)} tables (.md, .csv, .tex) to {args.out}")
+
+
 def _cmd_tasks(args):
     from phaforce_bench.registry import format_task_table
 
@@ -236,6 +251,13 @@ def build_parser():
     p.add_argument("names", nargs="*")
     p.set_defaults(func=_cmd_tasks)
 
+    p = sub.add_parser("tables", help="the paper's tables from evaluation records (Markdown, CSV, LaTeX), and the "
+                                      "paper's own numbers beside them")
+    p.add_argument("results", nargs="+", help="eval *.summary.json files, or folders holding eval_*.summary.json")
+    p.add_argument("--profile", help="the profile to tabulate where the records hold several")
+    p.add_argument("--out", help="also write <table>.md / .csv / .tex into this folder")
+    p.set_defaults(func=_cmd_tables)
+
     p = sub.add_parser("methods", help="list the registered methods")
     p.set_defaults(func=_cmd_methods)
 
@@ -301,7 +323,7 @@ def build_parser():
     p.add_argument("--out", help="also write the figures as JSON here")
     p.add_argument("--plan", action="store_true", help="time Slow planning calls (10 DDIM steps) instead")
     p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
-    p.add_argument("--corrector", action="store_true", help="time PhaForce's f_c calls (CAP, Fast) instead")
+    p.add_argument("--corrector", action="store_true", help="time the f_c corrector calls (PhaForce's CAP and Fast, RDP's decoder) instead")
     p.add_argument("--methods", nargs="*", help="--plan / --corrector: the methods timed (default dp dp_force / phaforce)")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
     p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from phaforce_bench.checks import check_int
-from phaforce_bench.executor import ExecutorConfig, run_episode
+from phaforce_bench.executor import EXECUTOR_VERSION, ExecutorConfig, run_episode
 from phaforce_bench.io import atomic_write_json, atomic_write_text, check_writable
 from phaforce_bench.stats import format_rate, wilson_interval
 from phaforce_bench.version import code_version
@@ -61,6 +61,7 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None):
         "code_version": code_version(),
         "obs_mode": policy.config.obs_mode,
         "executor": dataclasses.asdict(executor_config),
+        "executor_version": EXECUTOR_VERSION,
         "inference_steps": sorted({head.inference_steps for head in policy.diffusion_heads()}),  # DDIM steps
     }
     record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]

@@ -34,6 +34,11 @@ from phaforce_bench.policy.base import Chunk
 from phaforce_bench.rollout import rollout
 
 
+# Bumped when a change to the executor changes what a trained policy does: results of different versions do not
+# compare. 2: the start hold keeps a held object squeezed (version 1 released the plug; BENCHMARKS.md).
+EXECUTOR_VERSION = 2
+
+
 @dataclass
 class ExecutorConfig:
     control_freq: int = CONTROL_FREQ  # f_c

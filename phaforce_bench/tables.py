@@ -287,3 +287,41 @@ def to_latex(table):
     lines += [" & ".join(_tex(c) for c in row["latex"]) + r" \\" for row in table.cells]
     lines += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------------- all of them
+def summary_files(paths):
+    """The eval summaries named by `paths`: files as given, folders' eval_*.summary.json (not recursive)."""
+    files = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            files += sorted(path.glob("eval_*.summary.json"))
+        elif path.exists():
+            files.append(path)
+        else:
+            raise RecordError(f"{path}: no such summary file or results folder")
+    if not files:
+        raise RecordError(f"no eval_*.summary.json in {[str(p) for p in paths]}")
+    return files
+
+
+def all_tables(summaries, profile=None):
+    """(ours, the paper's): the simulation's tables and the paper's, in the paper's order."""
+    ours = [main_table(summaries, profile), wiping_table(summaries, "wipe-id", profile),
+            wiping_table(summaries, "wipe-ood", profile), ablation_table(summaries, profile)]
+    modes = failure_mode_table(summaries, profile=profile)
+    if len(modes.header) > 1:  # some record classifies its failures
+        ours.append(modes)
+    paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]
+    return ours, paper
+
+
+def write_tables(tables, out_dir):
+    """<name>.md, .csv and .tex of each table in out_dir (each written whole, then renamed into place)."""
+    from phaforce_bench.io import atomic_write_text
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for table in tables:
+        for suffix, render in ((".md", to_markdown), (".csv", to_csv), (".tex", to_latex)):
+            atomic_write_text(out_dir / f"{table.name}{suffix}", render(table) + ("" if suffix == ".csv" else "\n"))

@@ -127,3 +127,18 @@ def test_the_failure_mode_table_counts_each_methods_failed_plug_in_trials_by_mod
     r = rows(table)
     assert r["PhaForce"] == ["1", "2", "4", "0"] and r["DP"] == ["-"] * 4
     assert sum(modes.values()) == 20 - 13  # (the fixture's counts add up to the failed trials)
+
+
+def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_missing_folder(records, tmp_path, capsys):
+    from phaforce_bench.cli import main
+
+    folder = next(iter(tmp_path.glob("*.summary.json"))).parent
+    assert main(["tables", str(folder), "--out", str(tmp_path / "tables")]) == 0
+    out = capsys.readouterr().out
+    assert "## This benchmark (simulation)" in out and "## The paper (real robot), for comparison" in out
+    names = {p.stem for p in (tmp_path / "tables").glob("*.tex")}
+    assert names == {"main", "wiping_wipe-id", "wiping_wipe-ood", "ablation", "paper_main", "paper_wiping_wipe-id",
+                     "paper_wiping_wipe-ood", "paper_ablation"}
+    assert all((tmp_path / "tables" / f"{n}{s}").exists() for n in names for s in (".md", ".csv"))
+    assert main(["tables", str(tmp_path / "nowhere")]) == 2
+    assert "nowhere: no such summary file or results folder" in capsys.readouterr().err
