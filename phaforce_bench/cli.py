@@ -101,8 +101,9 @@ def _cmd_train(args):
     _run_imports(args)
     overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
     overrides.update(dict(args.set))
+    resume = args.resume or (args.resume_if_present and (Path(args.out) / "train_state.pt").exists())
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
-                              overrides=overrides, resume=args.resume)
+                              overrides=overrides, resume=resume)
     print(json.dumps(summary))
 
 
@@ -123,7 +124,7 @@ def _cmd_eval(args):
     header = {k: v for k, v in _record(args, None).items() if k != "results"}
     evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
-             header=header)
+             header=header, resume=args.resume)
     print(f"wrote {jsonl} and {summary_path(jsonl)}")
 
 
@@ -140,6 +141,33 @@ def _cmd_plot(args):
     traces = episode_traces(policy, spec, args.seed)
     plot_episode(traces, spec, args.out, title=f"{policy.name} on {spec.name}, seed {args.seed}:")
     print(f"wrote {args.out}")
+
+
+def _cmd_run(args):
+    from phaforce_bench.io import check_writable
+    from phaforce_bench.runner.plan import evaluations, plan_jobs, resolve_profile
+    from phaforce_bench.runner.report import update_run_record, write_report
+    from phaforce_bench.runner.scheduler import run_jobs
+
+    profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
+    out = Path(args.out or f"results/{profile.name}")
+    check_writable(out / "run.json", "--out")
+    jobs = plan_jobs(profile, out)
+    pairs = evaluations(profile)
+    print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
+          f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
+          f"a time; writing {out}")
+    command = "phaforce-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    timing = run_jobs(jobs, out, profile.workers)
+    record = update_run_record(out, profile, command, timing)
+    text = write_report(out, profile)
+    if text:
+        print("\n" + text)
+    print(f"wall time this session {record['sessions'][-1]['wall_s']:.0f} s, over all sessions "
+          f"{record['total_wall_s']:.0f} s; tables in {out / 'tables'}, record in {out / 'run.json'}")
+    if timing["failed"]:
+        lines = "\n".join(f"  {name}: {why}" for name, why in timing["failed"].items())
+        raise SystemExit(f"phaforce-bench run: {len(timing['failed'])} jobs did not finish:\n{lines}")
 
 
 def _cmd_tables(args):
@@ -251,6 +279,17 @@ def build_parser():
     p.add_argument("names", nargs="*")
     p.set_defaults(func=_cmd_tasks)
 
+    p = sub.add_parser("run", help="the study in one command: collect -> train -> evaluate -> the paper's tables "
+                                   "(resumable: rerun the same command to continue)")
+    p.add_argument("--profile", default="quick", help="quick (the first run, ~20 min), cpu (the whole study in "
+                                                      "state mode) or paper (image observations, for a GPU)")
+    p.add_argument("--tasks", nargs="+", help="only these tasks")
+    p.add_argument("--methods", nargs="+", help="only these methods (ablation variants run on their own tasks)")
+    p.add_argument("--trials", type=count, help="evaluation trials per method and task (default: the profile's)")
+    p.add_argument("--workers", type=count, help="jobs at a time, one thread each (default: the profile's)")
+    p.add_argument("--out", help="results folder (default results/<profile>)")
+    p.set_defaults(func=_cmd_run)
+
     p = sub.add_parser("tables", help="the paper's tables from evaluation records (Markdown, CSV, LaTeX), and the "
                                       "paper's own numbers beside them")
     p.add_argument("results", nargs="+", help="eval *.summary.json files, or folders holding eval_*.summary.json")
@@ -285,6 +324,9 @@ def build_parser():
                    help="override one config field on top of the profile (VALUE as JSON, else a string), "
                         "e.g. --set gripper_obs=none --set train_steps=3000")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
+    p.add_argument("--resume-if-present", action="store_true",
+                   help="continue the run in --out if there is one, else start it (the runner's form); a finished "
+                        "run is left as it is")
     _add_import_option(p)
     p.set_defaults(func=_cmd_train)
 
@@ -298,6 +340,8 @@ def build_parser():
                                                            "the paper's 10)")
     p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
+    p.add_argument("--resume", action="store_true", help="reuse the finished trials an interrupted evaluation of "
+                                                         "the same run left (its .partial progress file)")
     _add_import_option(p)
     p.set_defaults(func=_cmd_eval)
 

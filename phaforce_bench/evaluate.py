@@ -83,13 +83,35 @@ def summary_path(jsonl):
     return Path(jsonl).with_suffix(".summary.json")
 
 
+def _resumable_trials(partial, record, seed, trials, log):
+    """The leading trials of `partial` (an interrupted evaluation's progress file) that this evaluation would
+    produce: same run record, trial i with seed + i. A torn last line (a kill mid-write) ends the list."""
+    if not partial.exists():
+        return []
+    rows = []
+    for i, line in enumerate(partial.read_text().splitlines()[:trials]):
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            break
+        if row.get("run", {}).get("run_id") != record["run_id"] or row.get("trial") != i or row.get("seed") != seed + i:
+            if not rows:
+                log(f"{partial}: the progress of another evaluation (run, seeds): starting over")
+            break
+        rows.append(row)
+    return rows
+
+
 def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, video=None, video_size=256, log=print,
-             checkpoint=None, meta=None, header=None):
+             checkpoint=None, meta=None, header=None, resume=False):
     """Run `trials` episodes (trial i uses seed + i); returns the summary dict.
 
     jsonl: write the per-trial lines there and the summary (with `header`, e.g. date, command and
     machine, and the run record) to <jsonl stem>.summary.json. checkpoint / meta: where the policy
     came from and its checkpoint's meta (profile, training task), for the record.
+    resume: reuse the trials an interrupted evaluation of the same run (same run record: checkpoint,
+    config, code and executor) left in its progress file; each trial is seeded on its own, so the
+    result equals an uninterrupted evaluation.
     """
     trials = check_int("trials", trials, lo=1)
     seed = check_int("seed", seed, lo=0)
@@ -111,12 +133,15 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
                      "camera_size": video_size if not cams else 84}
     env = spec.make_env(policy.config.obs_mode, **overrides)
     partial = out.with_name(f".{out.name}.partial") if out else None
-    results, lines = [], []
+    results = _resumable_trials(partial, record, seed, trials, log) if resume and partial else []
+    lines = [json.dumps(r) for r in results]
+    if results:
+        log(f"resuming after {len(results)} finished trials of {partial}")
     try:
         if partial:
             partial.parent.mkdir(parents=True, exist_ok=True)
-            partial.write_text("")
-        for i in range(trials):
+            partial.write_text("".join(line + "\n" for line in lines))
+        for i in range(len(results), trials):
             episode, rec = run_episode(env, spec, policy, seed + i, config=executor_config,
                                        record_images=bool(video) and i == 0)
             phases = spec.labeller(episode.signals, episode.geometry)[1]

@@ -1,6 +1,6 @@
 """The import graph of the project's own packages: no circles, and imports run one way only.
 
-    application (cli, collect, train, evaluate, validity, perf, plots)  ->  {tasks, methods}  ->  library
+    application (cli, collect, train, evaluate, validity, perf, plots, runner/)  ->  {tasks, methods}  ->  library
 
 Tasks are robosuite_tasks, methods are baselines and phaforce_bench.phaforce (and outside packages, found
 through entry points); the library is the rest of phaforce_bench. Every import counts, also those inside functions: a lazy
@@ -58,7 +58,7 @@ def _graph():
 
 
 def _layer(module):
-    if module in APPLICATION:
+    if module in APPLICATION or module.startswith("phaforce_bench.runner"):
         return "application"
     if any(module == p or module.startswith(p + ".") for p in METHOD_PACKAGES):
         return "methods"

@@ -40,3 +40,21 @@ def test_each_trial_is_a_jsonl_line_and_a_failure_names_the_phase_it_stopped_in(
     assert summary["successes"] == 0 and summary["success_rate"] == 0.0
     assert summary["failures_by_phase_reached"] == {"approach": 2}
     assert 0.0 <= summary["wilson95"][0] < summary["wilson95"][1] < 0.9
+
+
+def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterrupted_one(tmp_path):
+    straight = tmp_path / "straight.jsonl"
+    evaluate(HoverPolicy(), SPEC, trials=3, seed=7, jsonl=straight, log=quiet)
+    lines = straight.read_text().splitlines()
+    resumed = tmp_path / "resumed.jsonl"
+    partial = tmp_path / ".resumed.jsonl.partial"  # what a run killed during trial 2 leaves, torn last line included
+    partial.write_text(lines[0] + "\n" + lines[1] + "\n" + lines[2][:40])
+    said = []
+    evaluate(HoverPolicy(), SPEC, trials=3, seed=7, jsonl=resumed, log=said.append, resume=True)
+    assert resumed.read_text() == straight.read_text() and not partial.exists()
+    assert said[0].startswith("resuming after 2 finished trials") and sum("trial" in s for s in said) == 1 + 1
+    # the progress of another evaluation (other seeds) is not reused
+    partial.write_text(lines[0] + "\n")
+    said = []
+    evaluate(HoverPolicy(), SPEC, trials=1, seed=100, jsonl=resumed, log=said.append, resume=True)
+    assert "starting over" in said[0] and [json.loads(x)["seed"] for x in resumed.read_text().splitlines()] == [100]

@@ -190,6 +190,11 @@ class PhaForceWoFast(PhaForcePolicy):
 
     name = "phaforce_wo_fast"
     config_class = PhaForceWoFastConfig
+    derived_from = PhaForcePolicy.name  # its two stages are PhaForce's, bit for bit: see without_fast
+
+    @classmethod
+    def derive(cls, trained):
+        return without_fast(trained)
 
 
 def without_fast(policy):

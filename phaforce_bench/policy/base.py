@@ -200,6 +200,14 @@ class Policy(nn.Module):
                              f"{config.gripper_obs!r} (s_t = position 3 + rot6d 6"
                              f"{', no width' if config.gripper_obs == 'none' else ' + gripper 1'})")
 
+    # A variant built from another method's trained policy instead of its own training run (e.g. PhaForce w/o
+    # Fast from PhaForce): that method's name here, and `derive(policy)` returns the variant.
+    derived_from: Optional[str] = None
+
+    @classmethod
+    def derive(cls, trained):
+        raise NotImplementedError(f"{cls.__name__} is trained, not derived (derived_from is None)")
+
     @classmethod
     def dataset_options(cls, config):
         """Keyword arguments for SequenceDataset beyond the shared ones: the fields this method trains on

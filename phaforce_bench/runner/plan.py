@@ -1,0 +1,149 @@
+"""What `phaforce-bench run` does, as a list of jobs: collect -> train (or derive) -> evaluate.
+
+A run profile names the policy training profile, the tasks and methods, the ablation variants and the tasks
+they are evaluated on (the paper's: usb and Wipe-OOD, and Wipe-ID for the wiping table's w/o Fast row), the
+number of demonstrations and trials and the seeds. `plan_jobs` turns it into jobs with their dependencies;
+each job is one `phaforce-bench` command whose output proves it done, so a rerun of the same command skips
+what is finished and the commands themselves resume what was interrupted (collect's shards, train's
+train_state.pt, eval's per-trial progress).
+
+Results folder layout (out/):
+    data/<task>.hdf5                       demonstrations (collect)
+    runs/<method>_<demo task>/policy.pt    trained policies (train, or derive for a variant built from another run)
+    eval/eval_<method>_<task>.jsonl        per-trial records, and .summary.json (eval)
+    tables/, plots/, logs/, run.json       written by the runner (phaforce_bench.runner.report)
+
+A job is keyed by what it computes (its command line: method, profile, task, seeds, counts) and, for training,
+by the resolved config recorded in the run folder's config.json: a folder holding a run of another config is
+refused, not overwritten. The code version is recorded, not keyed: keying on it would redo a days-long study
+after every commit, documentation ones included; records carry it, and `leaderboard` refuses to merge results
+whose task or executor versions differ.
+"""
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from phaforce_bench.registry import get_task, method_class
+
+ALL_TASKS = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
+MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
+# The paper's ablation table is on usb and Wipe-OOD; its wiping tables also list w/o Fast on both wiping tasks.
+ABLATIONS = {"phaforce_wo_pb": ("usb", "wipe-ood"), "phaforce_wo_ori": ("usb", "wipe-ood"),
+             "phaforce_wo_fast": ("usb", "wipe-id", "wipe-ood")}
+
+
+@dataclass(frozen=True)
+class RunProfile:
+    """One named study. tasks x methods are all evaluated; each ablation on its own tasks (within `tasks`)."""
+
+    name: str
+    policy_profile: str  # the training profile (phaforce_bench.policy.PROFILES)
+    tasks: tuple = ALL_TASKS
+    methods: tuple = MAIN_METHODS
+    ablations: dict = field(default_factory=lambda: dict(ABLATIONS))
+    demos: int = 80  # per demonstration task (the paper's 80)
+    trials: int = 20  # per (method, task) (the paper's 20)
+    demo_seed: int = 0  # demonstration i uses demo_seed + i
+    eval_seed: int = 1000  # trial i uses eval_seed + i: disjoint from the demonstrations' seeds
+    workers: int = 2  # jobs at a time, one torch thread each
+    obs_mode: str = "state"
+    description: str = ""
+
+
+RUN_PROFILES = {
+    # The newcomer's first run: Wipe-ID demonstrations -> DP and PhaForce -> Wipe-ID and Wipe-OOD, with the force
+    # figures beside the success rates (the quick training profile; sized to finish in ~20 min on 2 cores).
+    "quick": RunProfile("quick", "quick", tasks=("wipe-id", "wipe-ood"), methods=("dp", "phaforce"), ablations={},
+                        trials=10, description="Wipe-ID demos -> DP vs PhaForce on Wipe-ID / Wipe-OOD"),
+    # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
+    "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations"),
+    # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
+    "paper": RunProfile("paper", "paper", workers=1, obs_mode="image", description="the paper's configuration"),
+}
+
+
+@dataclass
+class Job:
+    """One phaforce-bench command of the run. `done` is the file whose existence proves it finished."""
+
+    kind: str  # collect | train | derive | eval
+    name: str  # e.g. "train phaforce on usb"
+    argv: list  # the command's arguments after `phaforce-bench` (derive: a python -m module)
+    done: Path
+    needs: tuple = ()  # names of the jobs it waits for
+    task: str = ""
+    method: str = ""
+
+
+def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None):
+    """The run profile `name` with the command line's narrowing (--tasks, --methods) and counts applied."""
+    if name not in RUN_PROFILES:
+        raise ValueError(f"--profile {name!r}: expected one of {sorted(RUN_PROFILES)}")
+    profile = RUN_PROFILES[name]
+    for t in tasks or ():
+        get_task(t)  # an unknown name lists the valid ones
+    for m in methods or ():
+        method_class(m)
+    changes = {}
+    if tasks:
+        changes["tasks"] = tuple(tasks)
+    if methods:  # named methods: the main ones among them everywhere, the ablations among them on their tasks
+        changes["methods"] = tuple(m for m in methods if m not in ABLATIONS)
+        changes["ablations"] = {m: ts for m, ts in ABLATIONS.items() if m in methods}
+    if trials is not None:
+        changes["trials"] = trials
+    if workers is not None:
+        changes["workers"] = workers
+    return replace(profile, **changes)
+
+
+def evaluations(profile):
+    """(method, task) pairs the profile evaluates, main methods first, in task order."""
+    pairs = [(m, t) for m in profile.methods for t in profile.tasks]
+    pairs += [(m, t) for m, ts in profile.ablations.items() for t in profile.tasks if t in ts]
+    return pairs
+
+
+def plan_jobs(profile, out):
+    """The jobs of a run into `out`, in an order that respects their dependencies."""
+    out = Path(out)
+    jobs, seen = [], set()
+
+    def add(job):
+        if job.name not in seen:
+            seen.add(job.name)
+            jobs.append(job)
+        return job.name
+
+    for method, task in evaluations(profile):
+        demo = get_task(task).demo_task
+        data = out / "data" / f"{demo}.hdf5"
+        collect = add(Job("collect", f"collect {demo}", ["collect", "--task", demo, "--episodes", str(profile.demos),
+                                                          "--obs", profile.obs_mode, "--seed", str(profile.demo_seed),
+                                                          "--out", str(data)],
+                          done=data.with_name(f"{data.name}.done"), task=demo))
+        run = out / "runs" / f"{method}_{demo}"
+        cls = method_class(method)
+        source = getattr(cls, "derived_from", None)
+        if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
+            source_run = out / "runs" / f"{source}_{demo}"
+            src = add(Job("train", f"train {source} on {demo}", _train_argv(source, demo, data, profile, source_run),
+                          done=source_run / "done", needs=(collect,), task=demo, method=source))
+            fit = add(Job("derive", f"derive {method} on {demo}",
+                          ["-m", "phaforce_bench.runner.derive", method, str(source_run), str(run)],
+                          done=run / "done", needs=(src,), task=demo, method=method))
+        else:
+            fit = add(Job("train", f"train {method} on {demo}", _train_argv(method, demo, data, profile, run),
+                          done=run / "done", needs=(collect,), task=demo, method=method))
+        jsonl = out / "eval" / f"eval_{method}_{task}.jsonl"
+        add(Job("eval", f"eval {method} on {task}", ["eval", "--checkpoint", str(run / "policy.pt"), "--task", task,
+                                                     "--trials", str(profile.trials), "--seed", str(profile.eval_seed),
+                                                     "--out", str(jsonl), "--resume"],
+                done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,), task=task,
+                method=method))
+    return jobs
+
+
+def _train_argv(method, task, data, profile, run):
+    return ["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
+            "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"]

@@ -1,0 +1,52 @@
+"""What a finished (or partly finished) run leaves beside its data: the tables and the run's record.
+
+    out/tables/<table>.md|.csv|.tex   the paper's tables from the run's eval records, and the paper's own beside
+    out/summary.md                    all tables in one Markdown file, the simulation's first
+    out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
+"""
+
+import dataclasses
+import datetime
+import json
+from pathlib import Path
+
+from phaforce_bench.io import atomic_write_json, atomic_write_text
+from phaforce_bench.machine import machine_description
+from phaforce_bench.tables import RecordError, all_tables, load_summaries, to_markdown, write_tables
+from phaforce_bench.version import code_version
+
+
+def update_run_record(out, profile, command, timing):
+    """Fold this session's timing into out/run.json (a run may take several sessions: each is kept)."""
+    path = Path(out) / "run.json"
+    record = json.loads(path.read_text()) if path.exists() else {"sessions": []}
+    record.update(command=command, profile=dataclasses.asdict(profile), code_version=code_version(),
+                  machine=machine_description(), seeds={"demonstrations": f"{profile.demo_seed} + i",
+                                                        "trials": f"{profile.eval_seed} + i"})
+    record["sessions"].append({"date": datetime.date.today().isoformat(), "code_version": code_version(),
+                               "wall_s": round(timing["wall_s"], 1), "jobs_run": len(timing["finished"]),
+                               "jobs_skipped": len(timing["skipped"]), "failed": timing["failed"],
+                               "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()}})
+    record["total_wall_s"] = round(sum(s["wall_s"] for s in record["sessions"]), 1)
+    atomic_write_json(path, record)
+    return record
+
+
+def write_report(out, profile):
+    """Tables and summary.md from out/eval's records; returns the summary's Markdown ("" without records)."""
+    out = Path(out)
+    files = sorted((out / "eval").glob("eval_*.summary.json"))
+    if not files:
+        return ""
+    try:
+        summaries = load_summaries(files)
+    except RecordError as e:
+        raise ValueError(f"{out}: {e}") from None
+    ours, paper = all_tables(summaries, profile.policy_profile)
+    write_tables(ours + paper, out / "tables")
+    parts = [f"# phaforce-bench run, profile `{profile.name}`\n", "## This benchmark (simulation)\n"]
+    parts += [f"{t.caption}\n\n{to_markdown(t)}\n" for t in ours]
+    parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]
+    text = "\n".join(parts)
+    atomic_write_text(out / "summary.md", text)
+    return text

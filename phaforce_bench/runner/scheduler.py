@@ -1,0 +1,126 @@
+"""Runs a plan's jobs as `phaforce-bench` subprocesses, `workers` at a time, each with one torch thread.
+
+One thread per job: two processes that each spin two OpenMP threads on two cores slow each other by tens of
+times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
+would find its work done); a failed job is reported with its log and the jobs that need it are skipped, the rest
+go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
+Killing the runner terminates its jobs; their commands write whole files only (write, then rename), so the
+rerun continues from what they left.
+"""
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+POLL_S = 0.5
+# Rough durations (s) of a job of each kind before any has been timed in this run, for the first ETA.
+FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0}
+
+
+def job_env():
+    env = dict(os.environ)
+    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    env.setdefault("MUJOCO_GL", "egl")
+    return env
+
+
+def command(job):
+    """The job's argv: `python -m phaforce_bench.cli ...`, or a `-m module ...` job as given."""
+    args = list(job.argv)
+    return [sys.executable] + (args if args[0] == "-m" else ["-m", "phaforce_bench.cli"] + args)
+
+
+def _log_path(out, job):
+    return Path(out) / "logs" / (job.name.replace(" ", "_") + ".log")
+
+
+def _fmt(seconds):
+    seconds = int(max(seconds, 0))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class Progress:
+    """Stage, job and an ETA from the durations seen so far (per kind; a first guess until one is timed)."""
+
+    def __init__(self, jobs, workers, log):
+        self.total, self.workers, self.log = len(jobs), workers, log
+        self.seen = {}  # kind -> [durations]
+
+    def estimate(self, kind):
+        times = self.seen.get(kind)
+        return sum(times) / len(times) if times else FIRST_GUESS_S.get(kind, 60.0)
+
+    def eta(self, pending, running, now):
+        left = sum(self.estimate(j.kind) for j in pending)
+        left += sum(max(self.estimate(j.kind) - (now - start), 0.0) for j, start in running)
+        return left / max(1, min(self.workers, len(pending) + len(running)))
+
+    def event(self, what, job, done, pending, running, now):
+        self.log(f"[{job.kind}] {job.name}: {what} ({done}/{self.total} jobs done, {len(running)} running; "
+                 f"ETA {_fmt(self.eta(pending, running, now))})")
+
+
+def run_jobs(jobs, out, workers=2, log=print, launch=None):
+    """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
+    (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it)."""
+    launch = launch or (lambda job, logfile: subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT,
+                                                              env=job_env()))
+    started_at = time.monotonic()
+    names = {j.name for j in jobs}
+    for job in jobs:
+        unknown = [n for n in job.needs if n not in names]
+        if unknown:
+            raise ValueError(f"job {job.name!r} needs {unknown}, which the plan does not hold")
+    skipped = {j.name for j in jobs if j.done.exists()}
+    finished, failed, durations = set(skipped), {}, {}
+    pending = [j for j in jobs if j.name not in skipped]
+    running = {}  # name -> (job, process, start, logfile)
+    progress = Progress(pending, workers, log)
+    if skipped:
+        log(f"{len(skipped)} of {len(jobs)} jobs already done (their outputs exist): skipped")
+    try:
+        while pending or running:
+            now = time.monotonic()
+            for job in list(pending):
+                blocked = [n for n in job.needs if n in failed]
+                if blocked:
+                    pending.remove(job)
+                    failed[job.name] = f"not run: it needs {blocked[0]!r}, which failed"
+                    continue
+                if len(running) < workers and all(n in finished for n in job.needs):
+                    pending.remove(job)
+                    path = _log_path(out, job)
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    logfile = path.open("a")
+                    running[job.name] = (job, launch(job, logfile), now, logfile)
+                    progress.event("started", job, len(finished) - len(skipped), pending,
+                                   [(j, s) for j, _, s, _ in running.values()], now)
+            for name, (job, proc, start, logfile) in list(running.items()):
+                code = proc.poll()
+                if code is None:
+                    continue
+                logfile.close()
+                del running[name]
+                durations[name] = time.monotonic() - start
+                if code == 0:
+                    job.done.parent.mkdir(parents=True, exist_ok=True)
+                    job.done.touch()
+                    finished.add(name)
+                    progress.seen.setdefault(job.kind, []).append(durations[name])
+                    what = f"done in {_fmt(durations[name])}"
+                else:
+                    failed[name] = f"exit status {code}; see {_log_path(out, job)}"
+                    what = f"FAILED ({failed[name]})"
+                progress.event(what, job, len(finished) - len(skipped), pending,
+                               [(j, s) for j, _, s, _ in running.values()], time.monotonic())
+            if running:
+                time.sleep(POLL_S)
+    finally:
+        for job, proc, _, logfile in running.values():  # interrupted: stop the jobs; they left whole files only
+            proc.terminate()
+            proc.wait()
+            logfile.close()
+    return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": failed,
+            "durations": durations, "wall_s": time.monotonic() - started_at}

@@ -1,0 +1,93 @@
+"""`phaforce-bench run`: the plan covers the paper's tables, the scheduler respects dependencies, skips what is
+done, goes on past a failure, and a killed run continues where it stopped."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from phaforce_bench.runner.plan import ABLATIONS, RUN_PROFILES, Job, evaluations, plan_jobs, resolve_profile
+from phaforce_bench.runner.scheduler import run_jobs
+from phaforce_bench.tables import ABLATION_METHODS, MAIN_METHODS, WIPING_METHODS
+
+
+def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
+    profile = resolve_profile("cpu")
+    pairs = set(evaluations(profile))
+    tasks = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
+    assert {(m, t) for m in MAIN_METHODS for t in tasks} <= pairs  # Table "main"
+    assert {(m, t) for m in WIPING_METHODS for t in ("wipe-id", "wipe-ood")} <= pairs  # the wiping tables
+    assert {(m, t) for m in ABLATION_METHODS for t in ("usb", "wipe-ood")} <= pairs  # Table "ablation"
+    jobs = {j.name: j for j in plan_jobs(profile, tmp_path)}
+    assert "collect wipe-ood" not in jobs  # Wipe-OOD is evaluated with the Wipe-ID policies (the paper's protocol)
+    assert jobs["eval phaforce on wipe-ood"].needs == ("train phaforce on wipe-id",)
+    assert jobs["derive phaforce_wo_fast on usb"].needs == ("train phaforce on usb",)  # not trained a second time
+    assert "train phaforce_wo_fast on usb" not in jobs
+    assert profile.eval_seed >= profile.demo_seed + 3 * profile.demos  # trial seeds never seed a demonstration
+
+
+def test_narrowing_the_run_and_bad_names(tmp_path):
+    profile = resolve_profile("cpu", tasks=["usb"], methods=["dp", "phaforce_wo_pb"], trials=5, workers=1)
+    assert evaluations(profile) == [("dp", "usb"), ("phaforce_wo_pb", "usb")] and profile.trials == 5
+    with pytest.raises(ValueError, match="usbb"):
+        resolve_profile("cpu", tasks=["usbb"])
+    with pytest.raises(ValueError, match="--profile 'fast'"):
+        resolve_profile("fast")
+    assert set(RUN_PROFILES) == {"quick", "cpu", "paper"} and set(ABLATIONS) == set(ABLATION_METHODS) - {"phaforce"}
+
+
+def fake_jobs(tmp_path, fail=()):
+    """a -> b -> d and a -> c: each job appends its name to order.txt and writes its done file itself."""
+    def job(name, needs=()):
+        return Job("train", name, [name], done=tmp_path / f"{name}.done", needs=needs)
+    return [job("a"), job("b", ("a",)), job("c", ("a",)), job("d", ("b",))]
+
+
+def launcher(tmp_path, fail=(), stop_at=None):
+    def launch(job, logfile):
+        if job.name == stop_at:
+            raise KeyboardInterrupt  # the runner is killed as this job would start
+        code = (f"import time; time.sleep(0.05); open({str(tmp_path / 'order.txt')!r}, 'a').write({job.name!r} + '\\n');"
+                f"raise SystemExit({1 if job.name in fail else 0})")
+        return subprocess.Popen([sys.executable, "-c", code], stdout=logfile, stderr=subprocess.STDOUT)
+    return launch
+
+
+def order(tmp_path):
+    return (tmp_path / "order.txt").read_text().split()
+
+
+def test_jobs_run_after_what_they_need_and_a_rerun_skips_what_is_done(tmp_path):
+    jobs = fake_jobs(tmp_path)
+    timing = run_jobs(jobs, tmp_path, workers=2, launch=launcher(tmp_path), log=lambda *a: None)
+    ran = order(tmp_path)
+    assert sorted(ran) == ["a", "b", "c", "d"] and ran[0] == "a" and ran.index("b") < ran.index("d")
+    assert timing["finished"] == ["a", "b", "c", "d"] and not timing["failed"]
+    assert (tmp_path / "logs" / "a.log").exists()
+    again = run_jobs(jobs, tmp_path, workers=2, launch=launcher(tmp_path), log=lambda *a: None)
+    assert again["skipped"] == ["a", "b", "c", "d"] and order(tmp_path) == ran  # nothing ran twice
+
+
+def test_a_failed_job_skips_what_needs_it_and_the_rest_goes_on(tmp_path):
+    timing = run_jobs(fake_jobs(tmp_path), tmp_path, workers=1, launch=launcher(tmp_path, fail=("b",)),
+                      log=lambda *a: None)
+    assert sorted(order(tmp_path)) == ["a", "b", "c"]
+    assert timing["failed"]["b"].startswith("exit status 1; see") and "which failed" in timing["failed"]["d"]
+    assert not (tmp_path / "b.done").exists() and (tmp_path / "c.done").exists()
+
+
+def test_a_killed_run_continues_where_it_stopped(tmp_path):
+    jobs = fake_jobs(tmp_path)
+    with pytest.raises(KeyboardInterrupt):
+        run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path, stop_at="c"), log=lambda *a: None)
+    first = order(tmp_path)
+    assert "c" not in first and "a" in first
+    timing = run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path), log=lambda *a: None)
+    assert sorted(order(tmp_path)) == ["a", "b", "c", "d"]  # each job ran once over the two sessions
+    assert set(timing["skipped"]) == set(first)
+
+
+def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="needs \\['x'\\]"):
+        run_jobs([Job("eval", "e", ["e"], done=Path(tmp_path / "e"), needs=("x",))], tmp_path)
