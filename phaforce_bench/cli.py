@@ -185,6 +185,18 @@ def _cmd_tables(args):
         print(f"wrote {len(ours) + len(paper)} tables (.md, .csv, .tex) to {args.out}")
 
 
+def _cmd_leaderboard(args):
+    from phaforce_bench.io import atomic_write_text
+    from phaforce_bench.leaderboard import leaderboard
+    from phaforce_bench.tables import to_csv, to_markdown
+
+    table = leaderboard(args.results)
+    print(f"{table.caption}\n\n{to_markdown(table)}")
+    if args.csv:
+        atomic_write_text(args.csv, to_csv(table))
+        print(f"\nwrote {args.csv}")
+
+
 def _cmd_tasks(args):
     from phaforce_bench.registry import format_task_table
 
@@ -296,6 +308,12 @@ def build_parser():
     p.add_argument("--profile", help="the profile to tabulate where the records hold several")
     p.add_argument("--out", help="also write <table>.md / .csv / .tex into this folder")
     p.set_defaults(func=_cmd_tables)
+
+    p = sub.add_parser("leaderboard", help="results folders merged into one table ranked by average success rate")
+    p.add_argument("results", nargs="+", help="results folders (of `run`, or holding eval_*.summary.json)")
+    p.add_argument("--csv", help="also write the table as CSV here")
+    _add_import_option(p)
+    p.set_defaults(func=_cmd_leaderboard)
 
     p = sub.add_parser("methods", help="list the registered methods")
     p.set_defaults(func=_cmd_methods)

@@ -82,7 +82,7 @@ def _by_method(summaries, profile=None):
     return {m: by_task for (m, p), by_task in summaries.items() if p == profile}
 
 
-def _label(method):
+def method_label(method):
     return METHOD_LABELS.get(method, method)
 
 
@@ -100,7 +100,7 @@ RATE_KEYS = ("sr", "sr_lo", "sr_hi", "successes", "trials")
 def _rate_cells(method, by_task, tasks, values):
     """The method's label and its success-rate cell on each of `tasks` ("-" where not evaluated), in Markdown and
     LaTeX; fills values[f"{task}_{key}"]. Returns (markdown cells, LaTeX cells, the rates present)."""
-    row, latex, rates = [_label(method)], [_label(method)], []
+    row, latex, rates = [method_label(method)], [method_label(method)], []
     for t in tasks:
         cell = tex = MISSING
         if t in by_task:
@@ -160,17 +160,17 @@ def wiping_table(summaries, task, profile=None, methods=None):
     for method in methods:
         results = by_method.get(method, {}).get(task)
         if results is None:
-            table.add([_label(method)] + [MISSING] * 5, {"method": method})
+            table.add([method_label(method)] + [MISSING] * 5, {"method": method})
             continue
         cell, tex, values = _sr(results)
         m = results["metrics"]
         over, under = 100 * m["over_pressure_ratio"], 100 * m["under_pressure_ratio"]
         force_c, over_c, under_c, score_c = _wiping_cells(values["sr"], m["wiping_score"], m["mean_normal_force"],
                                                           over, under)
-        table.add([_label(method), cell, score_c, force_c, over_c, under_c],
+        table.add([method_label(method), cell, score_c, force_c, over_c, under_c],
                   {"method": method, **values, "wiping_score": m["wiping_score"],
                    "mean_normal_force": m["mean_normal_force"], "over_pressure_pct": over, "under_pressure_pct": under},
-                  [_label(method), tex, score_c, force_c, over_c, under_c])
+                  [method_label(method), tex, score_c, force_c, over_c, under_c])
     return table
 
 
@@ -205,7 +205,7 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
                   ["Method"] + [f"{TASK_LABELS.get(t, t)}: {m.replace('_', ' ')}" for t, m in columns],
                   csv_columns=["method"] + [f"{t}_{m}" for t, m in columns])
     for method in _ordered(by_method, MAIN_METHODS) + [m for m in ABLATION_METHODS if m in by_method]:
-        by_task, values, row = by_method.get(method, {}), {"method": method}, [_label(method)]
+        by_task, values, row = by_method.get(method, {}), {"method": method}, [method_label(method)]
         for t, m in columns:
             count = by_task.get(t, {}).get("failure_modes", {}).get(m)
             values[f"{t}_{m}"] = count
@@ -226,7 +226,7 @@ def _paper(name, caption, header, rows, csv_columns, values):
 def paper_main_table():
     rows, values = [], []
     for method, sr in paper_results.MAIN.items():
-        rows.append([_label(method)] + [f"{sr[t]}" for t in TASKS] + [f"{sr['avg']}"])
+        rows.append([method_label(method)] + [f"{sr[t]}" for t in TASKS] + [f"{sr['avg']}"])
         values.append({"method": method, **{f"{t}_sr": sr[t] for t in TASKS}, "avg_sr": sr["avg"]})
     return _paper("paper_main", "Success rate (%) per task.", ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
                   rows, ["method"] + [f"{t}_sr" for t in TASKS] + ["avg_sr"], values)
@@ -236,7 +236,7 @@ def paper_wiping_table(task):
     rows, values = [], []
     for method, (sr, score, force, over, under) in paper_results.WIPING[task].items():
         force_c, over_c, under_c, score_c = _wiping_cells(sr, score, force, over, under)
-        rows.append([_label(method), f"{sr}", score_c, force_c, over_c, under_c])
+        rows.append([method_label(method), f"{sr}", score_c, force_c, over_c, under_c])
         values.append({"method": method, "sr": sr, "wiping_score": score, "mean_normal_force": force,
                        "over_pressure_pct": over, "under_pressure_pct": under})
     return _paper(f"paper_wiping_{task}", f"{TASK_LABELS[task]}.", ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
@@ -247,7 +247,7 @@ def paper_wiping_table(task):
 def paper_ablation_table():
     rows, values = [], []
     for method, (usb, ood, score) in paper_results.ABLATION.items():
-        rows.append([_label(method), f"{usb}", f"{ood}", MISSING if score is None else f"{score:.2f}"])
+        rows.append([method_label(method), f"{usb}", f"{ood}", MISSING if score is None else f"{score:.2f}"])
         values.append({"method": method, "usb_sr": usb, "wipe-ood_sr": ood, "wipe-ood_wiping_score": score})
     return _paper("paper_ablation", "Ablations.", ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"], rows,
                   ["method", "usb_sr", "wipe-ood_sr", "wipe-ood_wiping_score"], values)

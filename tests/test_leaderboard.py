@@ -1,0 +1,73 @@
+"""`phaforce-bench leaderboard`: results folders merged and ranked; a method registered from outside the package is
+a row like the project's own; records of different task or executor versions are not merged."""
+
+import json
+
+import numpy as np
+import pytest
+
+from phaforce_bench.cli import main
+from phaforce_bench.evaluate import evaluate
+from phaforce_bench.leaderboard import leaderboard
+from phaforce_bench.policy import Policy, PolicyConfig
+from phaforce_bench.registry import get_task, register_method
+from phaforce_bench.tables import RecordError
+from tests import tiny_task  # noqa: F401  (registers table-press)
+
+
+def record(folder, method, task, successes, trials=20, score=None, **run):
+    folder.mkdir(parents=True, exist_ok=True)
+    metrics = {"wiping_score": score} if score is not None else {}
+    results = {"task": task, "trials": trials, "successes": successes, "metrics": metrics}
+    run = {"method": method, "profile": "cpu", "task": task, "config_hash": f"h-{method}", "code_version": "0.1.0",
+           "task_version": "1", "executor_version": 2, **run}
+    (folder / f"eval_{method}_{task}.summary.json").write_text(json.dumps({"run": run, "results": results}))
+
+
+def test_folders_merge_into_one_table_ranked_by_average_success_then_wiping_score(tmp_path):
+    record(tmp_path / "a" / "eval", "dp", "usb", 10)
+    record(tmp_path / "a" / "eval", "dp", "wipe-id", 10, score=0.3)
+    record(tmp_path / "b", "phaforce", "usb", 16)
+    record(tmp_path / "b", "phaforce", "wipe-id", 4, score=0.5)  # the same 50 % average as dp, a better score
+    record(tmp_path / "b", "rdp", "usb", 20)
+    table = leaderboard([tmp_path / "a", tmp_path / "b"])
+    ranked = [(row["markdown"][0], row["markdown"][1], row["markdown"][-2]) for row in table.cells]
+    assert ranked == [("1", "RDP", "100.0"), ("2", "PhaForce", "50.0"), ("3", "DP", "50.0")]
+    assert table.values[1]["wiping_score"] == 0.5 and table.values[0]["tasks"] == 1
+
+
+def test_records_of_different_task_or_executor_versions_are_not_merged(tmp_path):
+    record(tmp_path / "a", "dp", "usb", 10)
+    record(tmp_path / "b", "phaforce", "usb", 16, task_version="2")
+    with pytest.raises(RecordError, match="task 'usb' is version 1 in .* and version 2 in"):
+        leaderboard([tmp_path / "a", tmp_path / "b"])
+    record(tmp_path / "c", "phaforce", "usb", 16, executor_version=1)
+    with pytest.raises(RecordError, match="executor 'executor' is version 2 in .* and version 1 in"):
+        leaderboard([tmp_path / "a", tmp_path / "c"])
+    assert main(["leaderboard", str(tmp_path / "a"), str(tmp_path / "c")]) == 2
+
+
+@register_method
+class StandStill(Policy):
+    """A researcher's own method, registered from outside the package: it holds the start pose."""
+
+    name = "test-stand-still"
+
+    def __init__(self, config=None, shapes=None, task=None):
+        super().__init__(config or PolicyConfig(obs_mode="state"), shapes or {}, task)
+
+    def plan(self, obs_seq):
+        pose = obs_seq["proprio"][-1]
+        return np.tile(np.array([*pose[:3], 1.0, 0.0, 0.0, 0.0, 0.0]), (16, 1))
+
+
+def test_an_outside_method_evaluated_through_the_one_metrics_path_is_a_leaderboard_row(tmp_path, capsys):
+    evaluate(StandStill(), get_task("table-press"), trials=1, seed=5, jsonl=tmp_path / "mine" / "eval_mine.jsonl",
+             log=lambda *a: None)
+    record(tmp_path / "theirs", "dp", "table-press", 1, trials=1)
+    assert main(["leaderboard", str(tmp_path / "mine"), str(tmp_path / "theirs"), "--csv",
+                 str(tmp_path / "board.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | DP | cpu |" in out and "| 2 | test-stand-still | ? |" in out  # "?": not trained under a profile
+    assert "| table-press | Avg SR |" in out.splitlines()[2]  # a task of one's own is a column too
+    assert "test-stand-still" in (tmp_path / "board.csv").read_text()
