@@ -64,3 +64,36 @@ def plot_episode(traces, spec, out, title=""):
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
+
+
+def plot_success_rates(table, out, title="Success rate per task (95 % Wilson interval)"):
+    """Grouped bars of a tables.main_table: one group per task, one bar per method with a row of numbers, each
+    with its Wilson interval as the error bar. Methods without any evaluated task are left out."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from phaforce_bench.tables import TASK_LABELS, TASKS, method_label
+
+    rows = [v for v in table.values if any(f"{t}_sr" in v for t in TASKS)]
+    if not rows:
+        raise ValueError("no evaluated method in the table: nothing to plot")
+    tasks = [t for t in TASKS if any(f"{t}_sr" in v for v in rows)]
+    width = 0.8 / len(rows)
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(tasks), 3.4))
+    for i, v in enumerate(rows):
+        x = np.arange(len(tasks)) + (i - (len(rows) - 1) / 2) * width
+        sr = np.array([v.get(f"{t}_sr", np.nan) for t in tasks], float)
+        lo = sr - np.array([v.get(f"{t}_sr_lo", np.nan) for t in tasks], float)
+        hi = np.array([v.get(f"{t}_sr_hi", np.nan) for t in tasks], float) - sr
+        ax.bar(x, np.nan_to_num(sr), width, yerr=np.nan_to_num(np.stack([lo, hi])), capsize=2,
+               label=method_label(v["method"]))
+    ax.set_xticks(np.arange(len(tasks)), [TASK_LABELS[t] for t in tasks])
+    ax.set_ylim(0, 100)
+    ax.set_ylabel("success rate (%)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, ncol=2, frameon=False)
+    fig.tight_layout()
+    fig.savefig(out, dpi=150)
+    plt.close(fig)

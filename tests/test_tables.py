@@ -142,3 +142,13 @@ def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_miss
     assert all((tmp_path / "tables" / f"{n}{s}").exists() for n in names for s in (".md", ".csv"))
     assert main(["tables", str(tmp_path / "nowhere")]) == 2
     assert "nowhere: no such summary file or results folder" in capsys.readouterr().err
+
+
+def test_the_success_rate_bars_are_drawn_from_the_main_table(records, tmp_path):
+    from phaforce_bench.plots import plot_success_rates
+
+    out = tmp_path / "sr.png"
+    plot_success_rates(main_table(records), out)
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="nothing to plot"):
+        plot_success_rates(main_table({}), tmp_path / "none.png")
