@@ -83,6 +83,15 @@ def summary_path(jsonl):
     return Path(jsonl).with_suffix(".summary.json")
 
 
+def _histograms(spec, evaluations, phases):
+    """{name: counts per bin} of the task's per-step series (TaskSpec.histograms / episode_series); {} if none."""
+    if not spec.histograms or spec.episode_series is None:
+        return {}
+    series = spec.episode_series(evaluations, phases)
+    return {name: np.histogram(np.clip(series[name], edges[0], None), bins=np.asarray(edges))[0].astype(int).tolist()
+            for name, edges in spec.histograms.items()}
+
+
 def _resumable_trials(partial, record, seed, trials, log):
     """The leading trials of `partial` (an interrupted evaluation's progress file) that this evaluation would
     produce: same run record, trial i with seed + i. A torn last line (a kill mid-write) ends the list."""
@@ -154,7 +163,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
                    "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
                    "failure_mode": (spec.failure_mode(episode.evaluations, phases)
                                     if spec.failure_mode and not episode.success else None),
-                   "metrics": metrics, "run": record}
+                   "metrics": metrics, "histograms": _histograms(spec, episode.evaluations, phases), "run": record}
             results.append(row)
             lines.append(json.dumps(row))
             if partial:  # progress a reader can follow; the results file is written only at the end
@@ -171,6 +180,9 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     summary = {"task": spec.name, "trials": trials, "successes": k, "success_rate": k / trials, "wilson95": [lo, hi],
                "metrics": {m: float(np.nanmean([r["metrics"][m] for r in results])) for m in results[0]["metrics"]},
                "failures_by_phase_reached": {p: n for p, n in failed_in.items() if n}}
+    if spec.histograms:  # the trials' per-step distributions, summed (e.g. F_n while wiping)
+        summary["histograms"] = {name: {"edges": list(edges), "counts": np.sum(
+            [r["histograms"][name] for r in results], axis=0).astype(int).tolist()} for name, edges in spec.histograms.items()}
     if spec.failure_modes:  # the task's own classification of its failed trials (e.g. the plug-in modes)
         summary["failure_modes"] = {m: sum(1 for r in results if r["failure_mode"] == m) for m in spec.failure_modes}
     if out:

@@ -97,3 +97,36 @@ def plot_success_rates(table, out, title="Success rate per task (95 % Wilson int
     fig.tight_layout()
     fig.savefig(out, dpi=150)
     plt.close(fig)
+
+
+def plot_force_histograms(by_method, task, out, name="normal_force", limit=60.0):
+    """Per method, the distribution of F_n over the wiping steps of all its trials on `task` (the summaries'
+    histograms, each normalised to a fraction of its steps), with the paper's 12 N target and 25 N over-pressure
+    line. by_method: method -> eval results dict (its "histograms")."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from phaforce_bench.tables import TASK_LABELS, method_label
+
+    have = {m: r["histograms"][name] for m, r in by_method.items() if name in r.get("histograms", {})}
+    if not have:
+        raise ValueError(f"no record of {task!r} holds a {name!r} histogram (evaluated before they were recorded?)")
+    fig, ax = plt.subplots(figsize=(5.2, 3.0))
+    for method, h in have.items():
+        edges, counts = np.asarray(h["edges"], float), np.asarray(h["counts"], float)
+        if counts.sum() == 0:
+            continue
+        edges = np.minimum(edges, limit + 1)  # the open last bin drawn as one bin past the limit
+        ax.stairs(counts / counts.sum(), edges, label=method_label(method), linewidth=1.4)
+    ax.axvline(12.0, color="k", linestyle=":", linewidth=1, label="F_n* = 12 N")
+    ax.axvline(25.0, color="r", linestyle="--", linewidth=1, label="over-pressure 25 N")
+    ax.set_xlim(0, limit + 1)
+    ax.set_xlabel("F_n while wiping (N)")
+    ax.set_ylabel("fraction of wiping steps")
+    ax.set_title(f"{TASK_LABELS.get(task, task)}: normal force", fontsize=9)
+    ax.legend(fontsize=7, frameon=False)
+    fig.tight_layout()
+    fig.savefig(out, dpi=150)
+    plt.close(fig)

@@ -109,6 +109,8 @@ class TaskSpec:
         metrics: names of the per-episode metrics `episode_metrics` returns.
         episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
         failure_modes: names of the ways a trial of the task can fail, which `failure_mode` tells apart.
+        histograms: name -> bin edges of per-step quantities whose distribution the records keep.
+        episode_series: (evaluations, phase labels) -> {name: per-step values} for `histograms`.
         failure_mode: (evaluations, phase labels) -> one of failure_modes for a failed trial, None for a success.
         gym_id: Gymnasium id under the phaforce_bench/ namespace (registered when robosuite_tasks is imported).
         description: one line for tables and docs.
@@ -134,6 +136,8 @@ class TaskSpec:
     episode_metrics: Optional[Callable] = None
     failure_modes: tuple = ()
     failure_mode: Optional[Callable] = None
+    histograms: dict = field(default_factory=dict)
+    episode_series: Optional[Callable] = None
     gym_id: str = ""
     description: str = ""
     validity_checks: tuple = ()

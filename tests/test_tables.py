@@ -152,3 +152,17 @@ def test_the_success_rate_bars_are_drawn_from_the_main_table(records, tmp_path):
     assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="nothing to plot"):
         plot_success_rates(main_table({}), tmp_path / "none.png")
+
+
+def test_the_force_histograms_are_drawn_per_method(tmp_path):
+    from phaforce_bench.plots import plot_force_histograms
+
+    edges = list(range(0, 61)) + [1e6]
+    counts = [0] * 61
+    counts[12], counts[30] = 30, 5
+    by_method = {"phaforce": {"histograms": {"normal_force": {"edges": edges, "counts": counts}}},
+                 "dp": {"metrics": {}}}  # evaluated before histograms were recorded: left out
+    plot_force_histograms(by_method, "wipe-ood", tmp_path / "fn.png")
+    assert (tmp_path / "fn.png").stat().st_size > 10_000
+    with pytest.raises(ValueError, match="holds a 'normal_force' histogram"):
+        plot_force_histograms({"dp": {"metrics": {}}}, "wipe-ood", tmp_path / "none.png")

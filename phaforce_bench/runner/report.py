@@ -2,6 +2,7 @@
 
     out/tables/<table>.md|.csv|.tex   the paper's tables from the run's eval records, and the paper's own beside
     out/plots/success_rates.png       SR bars with their Wilson intervals, per task and method
+    out/plots/normal_force_<task>.png F_n distributions while wiping, per method (Wipe-ID, Wipe-OOD)
     out/summary.md                    all tables in one Markdown file, the simulation's first
     out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
 """
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from phaforce_bench.io import atomic_write_json, atomic_write_text
 from phaforce_bench.machine import machine_description
-from phaforce_bench.plots import plot_success_rates
+from phaforce_bench.plots import plot_force_histograms, plot_success_rates
 from phaforce_bench.tables import RecordError, all_tables, load_summaries, to_markdown, write_tables
 from phaforce_bench.version import code_version
 
@@ -48,6 +49,10 @@ def write_report(out, profile):
     write_tables(ours + paper, out / "tables")
     (out / "plots").mkdir(exist_ok=True)
     plot_success_rates(ours[0], out / "plots" / "success_rates.png")
+    for task in ("wipe-id", "wipe-ood"):
+        by_method = {m: tasks[task] for (m, p), tasks in summaries.items() if task in tasks and p == profile.policy_profile}
+        if any("histograms" in r for r in by_method.values()):
+            plot_force_histograms(by_method, task, out / "plots" / f"normal_force_{task}.png")
     parts = [f"# phaforce-bench run, profile `{profile.name}`\n", "## This benchmark (simulation)\n"]
     parts += [f"{t.caption}\n\n{to_markdown(t)}\n" for t in ours]
     parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]

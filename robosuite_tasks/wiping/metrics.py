@@ -48,3 +48,13 @@ def wiping_metrics(evaluations, phase_labels):
             under_pressure_ratio=float(np.mean(wiping < UNDER_PRESSURE_FORCE)),
         )
     return dict(wiping_score=float(evaluations[-1]["wiping_score"]), **stats)
+
+
+# F_n of the wiping steps, histogrammed per trial (1 N bins up to 60 N; the last bin takes everything above)
+WIPING_HISTOGRAMS = {"normal_force": tuple(float(x) for x in range(0, 61)) + (1e6,)}
+
+
+def wiping_series(evaluations, phase_labels):
+    """Per-step values kept as histograms (WIPING_HISTOGRAMS' bins): F_n over the steps labelled `wiping`."""
+    force = np.array([e["normal_force"] for e in evaluations], dtype=np.float64)
+    return {"normal_force": force[np.asarray(phase_labels) == PHASES.index("wiping")]}

@@ -12,7 +12,7 @@ from dataclasses import replace
 from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
 from robosuite_tasks.wiping.constants import CLOSED_WIDTH, HORIZON, OOD_BOARD_RAISE, OPEN_WIDTH, WIPING_FZ_TARGET
 from robosuite_tasks.wiping.labels import label_wiping
-from robosuite_tasks.wiping.metrics import WIPING_METRICS, wiping_metrics
+from robosuite_tasks.wiping.metrics import WIPING_HISTOGRAMS, WIPING_METRICS, wiping_metrics, wiping_series
 
 WIPING_PHASES = (
     Phase("pick"),
@@ -33,6 +33,8 @@ WIPE_ID = TaskSpec(
     gripper_held_below=0.065,
     metrics=WIPING_METRICS,
     episode_metrics=wiping_metrics,
+    histograms=WIPING_HISTOGRAMS,
+    episode_series=wiping_series,
     gym_id="Wiping-v0",
     # 2: the state observation gained erased_fraction and lost the board's height (issue 9).
     version="2",
