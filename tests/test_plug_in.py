@@ -302,4 +302,6 @@ def test_failed_plug_in_trials_are_classified_by_their_trajectory():
     assert plug_in_failure_mode(free + [step(depth=0.008, lateral=0.0002)], None) == "partial_insertion"
     assert plug_in_failure_mode(free[:2] + [step(shift=0.004)] + free[2:] + [step(depth=0.008)], None) == "slip"
     assert plug_in_failure_mode(free + [step(rotation=6.0)], None) == "slip"  # turned in the grip
+    pressed_home = [step(depth=0.011, lateral=0.0002, shift=0.005)]  # pushed up in the grip once the pin is in
+    assert plug_in_failure_mode(free + pressed_home, None) == "partial_insertion"
     assert plug_in_failure_mode(free, None) == "other"  # never got near the hole

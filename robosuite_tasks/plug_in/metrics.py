@@ -34,7 +34,8 @@ ENTRANCE_RADIUS = 0.005  # m: the pin tip this close to the hole axis at the end
 def plug_in_failure_mode(evaluations, phases):
     """The failure mode of an unsuccessful plug-in trial from its evaluate() dicts (None for a success):
 
-    slip               the plug shifted > 3 mm or turned > 5 deg in the grip at some step;
+    slip               the plug shifted > 3 mm or turned > 5 deg in the grip before the pin was in the hole (a
+                       shift while pressing an inserted pin home is the press, not what stopped it);
     partial_insertion  it ends in the hole (depth >= 25 % of the pin) but not seated within tolerance (depth or axis);
     stagnation         it ends at the socket entrance (tip within 5 mm of the hole axis, not in): the paper's
                        "stagnation at the socket entrance";
@@ -43,8 +44,8 @@ def plug_in_failure_mode(evaluations, phases):
     last = evaluations[-1]
     if last["success"]:
         return None
-    if max(e["in_hand_shift"] for e in evaluations) > SLIP_SHIFT or \
-            max(e["in_hand_rotation"] for e in evaluations) > SLIP_ROTATION_DEG:
+    if any((e["in_hand_shift"] > SLIP_SHIFT or e["in_hand_rotation"] > SLIP_ROTATION_DEG)
+           and e["insertion_depth"] < IN_HOLE_FRACTION * e["full_depth"] for e in evaluations):
         return "slip"
     if last["insertion_depth"] >= IN_HOLE_FRACTION * last["full_depth"]:
         return "partial_insertion"
