@@ -124,7 +124,7 @@ def _cmd_eval(args):
     header = {k: v for k, v in _record(args, None).items() if k != "results"}
     evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
-             header=header, resume=args.resume)
+             header=header, resume=args.resume, env_overrides=dict(args.env))
     print(f"wrote {jsonl} and {summary_path(jsonl)}")
 
 
@@ -145,7 +145,7 @@ def _cmd_plot(args):
 
 def _cmd_run(args):
     from phaforce_bench.io import check_writable
-    from phaforce_bench.runner.plan import evaluations, plan_jobs, resolve_profile
+    from phaforce_bench.runner.plan import evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs
     from phaforce_bench.runner.report import update_run_record, write_report
     from phaforce_bench.runner.scheduler import run_jobs
 
@@ -153,6 +153,8 @@ def _cmd_run(args):
     out = Path(args.out or f"results/{profile.name}")
     check_writable(out / "run.json", "--out")
     jobs = plan_jobs(profile, out)
+    for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
+        jobs += sweep_jobs(profile, out, *parse_sweep(text))
     pairs = evaluations(profile)
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
@@ -300,6 +302,9 @@ def build_parser():
     p.add_argument("--trials", type=count, help="evaluation trials per method and task (default: the profile's)")
     p.add_argument("--workers", type=count, help="jobs at a time, one thread each (default: the profile's)")
     p.add_argument("--out", help="results folder (default results/<profile>)")
+    p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
+                   help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
+                        "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("tables", help="the paper's tables from evaluation records (Markdown, CSV, LaTeX), and the "
@@ -360,6 +365,8 @@ def build_parser():
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
     p.add_argument("--resume", action="store_true", help="reuse the finished trials an interrupted evaluation of "
                                                          "the same run left (its .partial progress file)")
+    p.add_argument("--env", action="append", default=[], type=_config_override, metavar="KEY=VALUE",
+                   help="set an environment parameter on top of the task's, e.g. --env board_raise=0.02 (recorded)")
     _add_import_option(p)
     p.set_defaults(func=_cmd_eval)
 

@@ -45,8 +45,9 @@ def config_hash(config):
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def run_record(policy, spec, executor_config, checkpoint=None, meta=None):
-    """What an evaluation is: the method, profile, tasks, checkpoint, config, code and executor settings."""
+def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_overrides=None):
+    """What an evaluation is: the method, profile, tasks, checkpoint, config, code and executor settings, and the
+    environment parameters changed from the task's (a sweep's point)."""
     meta = meta or {}
     trained = policy.task.signature() if policy.task is not None else {}
     record = {
@@ -64,6 +65,8 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None):
         "executor_version": EXECUTOR_VERSION,
         "inference_steps": sorted({head.inference_steps for head in policy.diffusion_heads()}),  # DDIM steps
     }
+    if env_overrides:
+        record["env_overrides"] = dict(env_overrides)
     record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
     return record
 
@@ -112,7 +115,7 @@ def _resumable_trials(partial, record, seed, trials, log):
 
 
 def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, video=None, video_size=256, log=print,
-             checkpoint=None, meta=None, header=None, resume=False):
+             checkpoint=None, meta=None, header=None, resume=False, env_overrides=None):
     """Run `trials` episodes (trial i uses seed + i); returns the summary dict.
 
     jsonl: write the per-trial lines there and the summary (with `header`, e.g. date, command and
@@ -121,6 +124,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     resume: reuse the trials an interrupted evaluation of the same run (same run record: checkpoint,
     config, code and executor) left in its progress file; each trial is seeded on its own, so the
     result equals an uninterrupted evaluation.
+    env_overrides: environment parameters set on top of the task's (e.g. {"board_raise": 0.02}), recorded.
     """
     trials = check_int("trials", trials, lo=1)
     seed = check_int("seed", seed, lo=0)
@@ -133,14 +137,16 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
         check_writable(summary_path(out), "the summary")
     if video:
         check_writable(video, "--video")
-    record = run_record(policy, spec, executor_config, checkpoint, meta)
+    env_overrides = dict(env_overrides or {})
+    spec.check_env_overrides(env_overrides)
+    record = run_record(policy, spec, executor_config, checkpoint, meta, env_overrides)
 
     cams = tuple(policy.config.cameras) if policy.config.obs_mode == "image" else ()
     overrides = {}
     if video:
         overrides = {"camera_names": tuple(dict.fromkeys(cams + (VIDEO_CAMERA,))),
                      "camera_size": video_size if not cams else 84}
-    env = spec.make_env(policy.config.obs_mode, **overrides)
+    env = spec.make_env(policy.config.obs_mode, **env_overrides, **overrides)
     partial = out.with_name(f".{out.name}.partial") if out else None
     results = _resumable_trials(partial, record, seed, trials, log) if resume and partial else []
     lines = [json.dumps(r) for r in results]

@@ -130,3 +130,34 @@ def plot_force_histograms(by_method, task, out, name="normal_force", limit=60.0)
     fig.tight_layout()
     fig.savefig(out, dpi=150)
     plt.close(fig)
+
+
+def plot_sweep(table, param, out):
+    """A sweep's curves (tables.sweep_table): success rate with its Wilson band against the parameter, per
+    method, and the mean F_n beside it where the task records one."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from phaforce_bench.tables import method_label
+
+    values = [float(h.split("=", 1)[1]) for h in table.header[1:]]
+    has_force = any(v.get(f"mean_normal_force@{x:g}") is not None for v in table.values for x in values)
+    fig, axes = plt.subplots(1, 2 if has_force else 1, figsize=(8.4 if has_force else 4.6, 3.0), squeeze=False)
+    for v in table.values:
+        get = lambda key: np.array([v.get(f"{key}@{x:g}", np.nan) if v.get(f"{key}@{x:g}") is not None
+                                    else np.nan for x in values], float)
+        line = axes[0, 0].plot(values, get("sr"), marker="o", label=method_label(v["method"]))[0]
+        axes[0, 0].fill_between(values, get("sr_lo"), get("sr_hi"), color=line.get_color(), alpha=0.15)
+        if has_force:
+            axes[0, 1].plot(values, get("mean_normal_force"), marker="o", color=line.get_color())
+    axes[0, 0].set(xlabel=param, ylabel="success rate (%)", ylim=(0, 100))
+    axes[0, 0].legend(fontsize=7, frameon=False)
+    if has_force:
+        axes[0, 1].axhline(12.0, color="k", linestyle=":", linewidth=1)
+        axes[0, 1].set(xlabel=param, ylabel="mean F_n while wiping (N)")
+    fig.suptitle(table.caption, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=150)
+    plt.close(fig)

@@ -208,6 +208,33 @@ class TaskSpec:
         belief = np.asarray(phase_belief, dtype=np.float64)
         return float(contact_prob) * (belief @ self.subspace_masks()) * np.asarray(channel_residual)
 
+    def env_parameters(self):
+        """The keyword parameters the task's environment class takes (its __init__ and its bases'), sorted."""
+        import inspect
+
+        import robosuite
+
+        if ":" in self.env:
+            from phaforce_bench.refs import resolve
+
+            cls = resolve(self.env)
+        else:
+            cls = robosuite.environments.REGISTERED_ENVS[self.env]
+        names = set()
+        for klass in cls.__mro__:
+            init = klass.__dict__.get("__init__")
+            if init is not None:
+                names |= {n for n, p in inspect.signature(init).parameters.items()
+                          if n != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        return sorted(names)
+
+    def check_env_overrides(self, overrides):
+        """ValueError naming any key the task's environment does not take."""
+        unknown = sorted(set(overrides) - set(self.env_parameters()))
+        if unknown:
+            raise ValueError(f"task {self.name!r}: its environment ({self.env_name}) has no parameter "
+                             f"{', '.join(map(repr, unknown))}; it takes: {', '.join(self.env_parameters())}")
+
     def make_env(self, obs_mode="state", **overrides):
         """The task's robosuite environment (Rizon 4s, its env_kwargs, its horizon) in `obs_mode`."""
         import robosuite

@@ -214,6 +214,34 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
     return table
 
 
+def sweep_table(points, param, task):
+    """A sweep's curve as a table: one row per method, one column per value of `param`, each cell the success
+    rate (%) and, on wiping, the mean F_n. points: {value: summaries (load_summaries) evaluated at that value}."""
+    values = sorted(points)
+    methods = []
+    for summaries in points.values():
+        methods += [m for (m, _), tasks in summaries.items() if task in tasks and m not in methods]
+    table = Table(f"sweep_{param}_{task}", f"{TASK_LABELS.get(task, task)} across {param}: success rate (%)"
+                  + (" and mean F_n (N)" if task.startswith("wipe") else "") + " at each value.",
+                  ["Method"] + [f"{param}={v:g}" for v in values],
+                  csv_columns=["method"] + [f"{k}@{v:g}" for v in values for k in ("sr", "sr_lo", "sr_hi",
+                                                                                 "mean_normal_force")])
+    for method in _ordered(methods, [m for m in MAIN_METHODS + ABLATION_METHODS if m in methods]):
+        row, values_row = [method_label(method)], {"method": method}
+        for v in values:
+            results = next((tasks[task] for (m, _), tasks in points[v].items() if m == method and task in tasks), None)
+            if results is None:
+                row.append(MISSING)
+                continue
+            cell, _, rate = _sr(results)
+            force = results["metrics"].get("mean_normal_force")
+            row.append(cell + (f" ({force:.1f} N)" if force is not None and force == force else ""))
+            values_row.update({f"sr@{v:g}": rate["sr"], f"sr_lo@{v:g}": rate["sr_lo"], f"sr_hi@{v:g}": rate["sr_hi"],
+                               f"mean_normal_force@{v:g}": force})
+        table.add(row, values_row)
+    return table
+
+
 # ----------------------------------------------------------------------------------------------- the paper's
 def _paper(name, caption, header, rows, csv_columns, values):
     table = Table(name, caption + " The paper's numbers (real robot), not this benchmark's.", header,

@@ -58,3 +58,14 @@ def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterru
     said = []
     evaluate(HoverPolicy(), SPEC, trials=1, seed=100, jsonl=resumed, log=said.append, resume=True)
     assert "starting over" in said[0] and [json.loads(x)["seed"] for x in resumed.read_text().splitlines()] == [100]
+
+
+def test_environment_overrides_are_applied_recorded_and_checked(tmp_path):
+    import pytest
+
+    summary = evaluate(HoverPolicy(), SPEC, trials=1, seed=3, jsonl=tmp_path / "e.jsonl", log=quiet,
+                       env_overrides={"perception_noise": [0.0, 0.0]})
+    record = json.loads((tmp_path / "e.summary.json").read_text())["run"]
+    assert record["env_overrides"] == {"perception_noise": [0.0, 0.0]} and summary["trials"] == 1
+    with pytest.raises(ValueError, match="has no parameter 'board_raise'; it takes: .*perception_noise"):
+        evaluate(HoverPolicy(), SPEC, trials=1, jsonl=tmp_path / "f.jsonl", env_overrides={"board_raise": 0.01})

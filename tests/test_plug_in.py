@@ -305,3 +305,18 @@ def test_failed_plug_in_trials_are_classified_by_their_trajectory():
     pressed_home = [step(depth=0.011, lateral=0.0002, shift=0.005)]  # pushed up in the grip once the pin is in
     assert plug_in_failure_mode(free + pressed_home, None) == "partial_insertion"
     assert plug_in_failure_mode(free, None) == "other"  # never got near the hole
+
+
+def test_socket_offset_biases_the_perceived_socket_and_nothing_else():
+    from phaforce_bench.registry import get_task
+
+    spec = get_task("usb")
+    seen = {}
+    for offset in (0.0, 0.004):
+        env = spec.make_env("state", socket_offset=offset)
+        env.reset(seed=11)
+        seen[offset] = (env.perceived_state()["socket_pos"].copy(), env.socket_entrance.copy())
+        env.close()
+    (p0, true0), (p1, true1) = seen[0.0], seen[0.004]
+    np.testing.assert_allclose(p1 - p0, [0.004, 0.0, 0.0], atol=1e-12)  # the perception, biased
+    np.testing.assert_array_equal(true0, true1)  # the world, the same episode

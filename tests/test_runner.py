@@ -91,3 +91,22 @@ def test_a_killed_run_continues_where_it_stopped(tmp_path):
 def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
     with pytest.raises(ValueError, match="needs \\['x'\\]"):
         run_jobs([Job("eval", "e", ["e"], done=Path(tmp_path / "e"), needs=("x",))], tmp_path)
+
+
+def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_that_take_it(tmp_path):
+    from phaforce_bench.runner.plan import parse_sweep, sweep_jobs
+
+    profile = resolve_profile("cpu", methods=["dp", "phaforce_wo_fast"])
+    assert parse_sweep("board_raise=0,0.01,0.02") == ("board_raise", (0.0, 0.01, 0.02))
+    jobs = sweep_jobs(profile, tmp_path, *parse_sweep("board_raise=0,0.03"))
+    assert {j.task for j in jobs} == {"wipe-id"}  # Wipe-OOD is Wipe-ID's shifted copy: the curve passes through it
+    job = next(j for j in jobs if j.method == "phaforce_wo_fast" and "0.03" in j.name)
+    assert job.needs == ("derive phaforce_wo_fast on wipe-id",) and job.argv[-2:] == ["--env", "board_raise=0.03"]
+    assert str(job.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id.summary.json")
+    latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))
+    assert latency[0].argv[-2:] == ["--latency", "0"] and len(latency) == 2 * len(evaluations(profile))
+    for bad in ("board_raise", "board_raise=a,b", "=1"):
+        with pytest.raises(ValueError, match="expected PARAM=V1,V2"):
+            parse_sweep(bad)
+    with pytest.raises(ValueError, match="no task of the run takes it"):
+        sweep_jobs(profile, tmp_path, "friction", (1.0,))

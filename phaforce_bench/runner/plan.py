@@ -144,6 +144,59 @@ def plan_jobs(profile, out):
     return jobs
 
 
+EXECUTOR_SWEEPS = {"latency_steps": "--latency"}  # sweepable executor settings -> their eval option
+
+
+def parse_sweep(text):
+    """"board_raise=0,0.01,0.02" -> ("board_raise", (0.0, 0.01, 0.02)); a clear error otherwise."""
+    name, sep, values = text.partition("=")
+    try:
+        parsed = tuple(float(v) for v in values.split(",")) if sep and name else ()
+    except ValueError:
+        parsed = ()
+    if not parsed:
+        raise ValueError(f"--sweep {text!r}: expected PARAM=V1,V2,... with numbers (e.g. board_raise=0,0.01,0.02)")
+    if name in EXECUTOR_SWEEPS:
+        parsed = tuple(int(v) for v in parsed)
+    return name, parsed
+
+
+def sweep_tasks(profile, param):
+    """The profile's tasks a sweep of `param` runs on: every task for an executor setting, else each task whose
+    environment takes the parameter, except a shifted copy of another (a task with train_task set, e.g.
+    Wipe-OOD: the board_raise sweep on Wipe-ID passes through its point)."""
+    if param in EXECUTOR_SWEEPS:
+        return list(profile.tasks)
+    tasks = [t for t in profile.tasks if param in get_task(t).env_parameters() and not get_task(t).train_task]
+    if not tasks:
+        raise ValueError(f"--sweep {param}: no task of the run takes it (tasks {list(profile.tasks)}); executor "
+                         f"settings: {sorted(EXECUTOR_SWEEPS)}, or a parameter of a task's environment "
+                         f"(`phaforce-bench tasks` names the environments)")
+    return tasks
+
+
+def sweep_jobs(profile, out, param, values):
+    """Eval jobs of every (method, task) of the run at each value of `param`, on the run's trained policies:
+    out/sweeps/<param>=<value>/eval_<method>_<task>.jsonl."""
+    jobs, tasks = [], sweep_tasks(profile, param)
+    for method, task in evaluations(profile):
+        if task not in tasks:
+            continue
+        run = out / "runs" / f"{method}_{get_task(task).demo_task}"
+        fit = f"derive {method} on {get_task(task).demo_task}" if getattr(method_class(method), "derived_from", None) \
+            else f"train {method} on {get_task(task).demo_task}"
+        for value in values:
+            jsonl = Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl"
+            option = [EXECUTOR_SWEEPS[param], str(value)] if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
+            jobs.append(Job("eval", f"eval {method} on {task} at {param}={value:g}",
+                            ["eval", "--checkpoint", str(run / "policy.pt"), "--task", task, "--trials",
+                             str(profile.trials), "--seed", str(profile.eval_seed), "--out", str(jsonl), "--resume",
+                             *option],
+                            done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,),
+                            task=task, method=method))
+    return jobs
+
+
 def _train_argv(method, task, data, profile, run):
     return ["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
             "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"]

@@ -3,6 +3,7 @@
     out/tables/<table>.md|.csv|.tex   the paper's tables from the run's eval records, and the paper's own beside
     out/plots/success_rates.png       SR bars with their Wilson intervals, per task and method
     out/plots/normal_force_<task>.png F_n distributions while wiping, per method (Wipe-ID, Wipe-OOD)
+    out/tables/sweep_<param>_<task>.*, out/plots/sweep_<param>_<task>.png   the curves of `--sweep` runs
     out/summary.md                    all tables in one Markdown file, the simulation's first
     out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
 """
@@ -14,8 +15,8 @@ from pathlib import Path
 
 from phaforce_bench.io import atomic_write_json, atomic_write_text
 from phaforce_bench.machine import machine_description
-from phaforce_bench.plots import plot_force_histograms, plot_success_rates
-from phaforce_bench.tables import RecordError, all_tables, load_summaries, to_markdown, write_tables
+from phaforce_bench.plots import plot_force_histograms, plot_success_rates, plot_sweep
+from phaforce_bench.tables import RecordError, all_tables, load_summaries, sweep_table, to_markdown, write_tables
 from phaforce_bench.version import code_version
 
 
@@ -33,6 +34,21 @@ def update_run_record(out, profile, command, timing):
     record["total_wall_s"] = round(sum(s["wall_s"] for s in record["sessions"]), 1)
     atomic_write_json(path, record)
     return record
+
+
+def sweep_tables(out, profile):
+    """One table per (parameter, task) swept in out/sweeps/<param>=<value>/."""
+    points = {}  # param -> value -> summaries
+    for folder in sorted(Path(out, "sweeps").glob("*=*")):
+        param, _, value = folder.name.partition("=")
+        files = sorted(folder.glob("eval_*.summary.json"))
+        if files:
+            points.setdefault(param, {})[float(value)] = load_summaries(files)
+    tables = []
+    for param, by_value in points.items():
+        tasks = sorted({t for summaries in by_value.values() for tasks in summaries.values() for t in tasks})
+        tables += [sweep_table(by_value, param, t) for t in tasks]
+    return tables
 
 
 def write_report(out, profile):
@@ -56,6 +72,10 @@ def write_report(out, profile):
     parts = [f"# phaforce-bench run, profile `{profile.name}`\n", "## This benchmark (simulation)\n"]
     parts += [f"{t.caption}\n\n{to_markdown(t)}\n" for t in ours]
     parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]
+    for table in sweep_tables(out, profile):
+        write_tables([table], out / "tables")
+        plot_sweep(table, table.name.split("_")[1], out / "plots" / f"{table.name}.png")
+        parts += [f"## Sweep: {table.caption}\n\n{to_markdown(table)}\n"]
     text = "\n".join(parts)
     atomic_write_text(out / "summary.md", text)
     return text

@@ -81,8 +81,11 @@ class PlugInEnv(ContactRichEnv):
     name_prefix = "plug_in"
 
     def __init__(self, clearance=None, chamfer=CHAMFER, socket_xy_range=SOCKET_XY_RANGE,
-                 socket_yaw_range=SOCKET_YAW_RANGE, horizon=HORIZON, **kwargs):
+                 socket_yaw_range=SOCKET_YAW_RANGE, socket_offset=0.0, horizon=HORIZON, **kwargs):
+        """socket_offset: a calibration bias (m) of the perceived socket position along world x, added to each
+        episode's perception error (0 in the tasks; `phaforce-bench run --sweep socket_offset=...` varies it)."""
         clearance = self._clearance if clearance is None else clearance
+        self.socket_offset = check_number("socket_offset", socket_offset, -0.02, 0.02, "m (perception bias)")
         self.clearance = check_number("clearance", clearance, 5e-5, 3e-3, "m (single-side gap)")
         self.chamfer = check_number("chamfer", chamfer, 0.0, 3e-3, "m (bevel width)")
         self.socket_xy_range = check_number("socket_xy_range", socket_xy_range, 0.0, 0.08, "m (half-width)")
@@ -158,7 +161,7 @@ class PlugInEnv(ContactRichEnv):
     def _perceived_object_state(self):
         yaw = self.socket_yaw + self._perception_yaw_err
         return OrderedDict(
-            socket_pos=self.socket_entrance + self._perception_pos_err,  # entrance centre (3,)
+            socket_pos=self.socket_entrance + self._perception_pos_err + (self.socket_offset, 0.0, 0.0),  # entrance (3,)
             socket_yaw=np.array((np.cos(yaw), np.sin(yaw))),  # (2,), hole long side
         )
 
