@@ -361,7 +361,8 @@ def build_parser():
     p.add_argument("--latency", type=seed, default=3, help="simulated planner latency L in control steps")
     p.add_argument("--inference-steps", type=count, help="DDIM steps per planning call (default: the config's, "
                                                            "the paper's 10)")
-    p.add_argument("--video", help="write the first trial's left-camera video here (.gif or .mp4)")
+    p.add_argument("--video", help="write the first trial's video here (.mp4 or .gif): the three cameras, the "
+                                   "labelled and the believed phase, F_n")
     p.add_argument("--out", help="per-trial JSONL (default: beside the checkpoint)")
     p.add_argument("--resume", action="store_true", help="reuse the finished trials an interrupted evaluation of "
                                                          "the same run left (its .partial progress file)")

@@ -23,12 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from phaforce_bench.checks import check_int
+from phaforce_bench.constants import DEFAULT_CAMERAS
 from phaforce_bench.executor import EXECUTOR_VERSION, ExecutorConfig, run_episode
 from phaforce_bench.io import atomic_write_json, atomic_write_text, check_writable
 from phaforce_bench.stats import format_rate, wilson_interval
 from phaforce_bench.version import code_version
+from phaforce_bench.video import annotated_frames, write_video
 
-VIDEO_CAMERA = "left"
 
 
 def file_sha256(path):
@@ -69,17 +70,6 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_ov
         record["env_overrides"] = dict(env_overrides)
     record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
     return record
-
-
-def _write_video(path, frames, fps):
-    import imageio.v2 as imageio
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        imageio.mimsave(path, list(frames), fps=fps) if path.suffix == ".gif" else imageio.mimsave(path, list(frames), fps=fps, macro_block_size=1)
-    except (ValueError, ImportError, RuntimeError) as e:
-        raise ValueError(f"cannot write video {path}: {e} (a .gif needs no extra codec)") from None
 
 
 def summary_path(jsonl):
@@ -143,8 +133,8 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
 
     cams = tuple(policy.config.cameras) if policy.config.obs_mode == "image" else ()
     overrides = {}
-    if video:
-        overrides = {"camera_names": tuple(dict.fromkeys(cams + (VIDEO_CAMERA,))),
+    if video:  # the three cameras (the policy's own size where it sees them)
+        overrides = {"camera_names": tuple(dict.fromkeys(cams + DEFAULT_CAMERAS)),
                      "camera_size": video_size if not cams else 84}
     env = spec.make_env(policy.config.obs_mode, **env_overrides, **overrides)
     partial = out.with_name(f".{out.name}.partial") if out else None
@@ -176,7 +166,13 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
                 with partial.open("a") as f:
                     f.write(lines[-1] + "\n")
             if video and i == 0:
-                _write_video(video, episode.images[f"{VIDEO_CAMERA}_image"], fps=env.control_freq)
+                names = [spec.phase_names[int(k)] for k in phases]
+                beliefs = rec["phase_belief"][:episode.length]
+                believed = ([spec.phase_names[int(np.argmax(b))] for b in beliefs]
+                            if all(b is not None for b in beliefs) else None)
+                frames = annotated_frames({c: episode.images[f"{c}_image"] for c in DEFAULT_CAMERAS}, names,
+                                          episode.signals["wrench"][:, 2], believed, fps=env.control_freq)
+                write_video(video, frames, fps=env.control_freq)
             log(f"trial {i} (seed {seed + i}): {'success' if row['success'] else 'failure'} in {episode.length} steps")
     finally:
         env.close()

@@ -69,3 +69,27 @@ def test_environment_overrides_are_applied_recorded_and_checked(tmp_path):
     assert record["env_overrides"] == {"perception_noise": [0.0, 0.0]} and summary["trials"] == 1
     with pytest.raises(ValueError, match="has no parameter 'board_raise'; it takes: .*perception_noise"):
         evaluate(HoverPolicy(), SPEC, trials=1, jsonl=tmp_path / "f.jsonl", env_overrides={"board_raise": 0.01})
+
+
+def test_the_video_shows_the_three_cameras_with_the_phase_and_the_force_under_them(tmp_path):
+    from phaforce_bench.video import BAND, annotated_frames, write_video
+
+    rng = np.random.default_rng(0)
+    images = {c: rng.integers(0, 255, (3, 32, 40, 3), dtype=np.uint8) for c in ("wrist", "left", "right")}
+    frames = annotated_frames(images, ["approach", "wiping", "wiping"], np.array([0.0, -12.0, -30.0]),
+                              ["approach", "approach", "wiping"])
+    assert len(frames) == 3 and frames[0].shape == (32 + BAND, 3 * 40, 3)
+    np.testing.assert_array_equal(frames[1][:32, 40:80], images["left"][1])  # the cameras side by side, untouched
+    red = (frames[2][32 + 20:32 + 30, 80:] == [220, 60, 50]).all(-1).sum()
+    green = (frames[1][32 + 20:32 + 30, 80:] == [80, 170, 90]).all(-1).sum()
+    assert red > 0 and green > 0  # 30 N draws an over-pressure bar, 12 N a normal one
+    write_video(tmp_path / "v.gif", frames, fps=24)
+    assert (tmp_path / "v.gif").stat().st_size > 1000
+
+
+def test_eval_video_of_the_first_trial(tmp_path):
+    evaluate(HoverPolicy(), SPEC, trials=1, seed=3, video=tmp_path / "first.gif", video_size=32, log=quiet)
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(tmp_path / "first.gif")
+    assert len(frames) == SPEC.horizon and frames[0].shape[1] == 3 * 32
