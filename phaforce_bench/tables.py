@@ -124,7 +124,9 @@ def main_table(summaries, profile=None, methods=None):
     missing), with the Wilson interval in brackets."""
     by_method = _by_method(summaries, profile)
     methods = _ordered(by_method, MAIN_METHODS) if methods is None else list(methods)
-    table = Table("main", "Success rate (%) per task, 20 trials each; [95 % Wilson interval].",
+    counts = sorted({r["trials"] for m in methods for r in by_method.get(m, {}).values()})
+    trials = f"{counts[0]} trials each" if len(counts) == 1 else "trials per cell as recorded"
+    table = Table("main", f"Success rate (%) per task, {trials}; [95 % Wilson interval].",
                   ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
                   csv_columns=["method"] + [f"{t}_{k}" for t in TASKS for k in RATE_KEYS] + ["avg_sr"])
     for method in methods:
@@ -333,13 +335,19 @@ def summary_files(paths):
     return files
 
 
+def has_numbers(table):
+    """Whether any cell of the table holds a measured value (not only its row labels and "-")."""
+    return any(v is not None for row in table.values for k, v in row.items() if k != "method") and \
+        len(table.header) > 1
+
+
 def all_tables(summaries, profile=None):
-    """(ours, the paper's): the simulation's tables and the paper's, in the paper's order."""
-    ours = [main_table(summaries, profile), wiping_table(summaries, "wipe-id", profile),
-            wiping_table(summaries, "wipe-ood", profile), ablation_table(summaries, profile)]
-    modes = failure_mode_table(summaries, profile=profile)
-    if len(modes.header) > 1:  # some record classifies its failures
-        ours.append(modes)
+    """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
+    order (the main table always)."""
+    ours = [main_table(summaries, profile)]
+    ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
+                         ablation_table(summaries, profile), failure_mode_table(summaries, profile=profile))
+             if has_numbers(t)]
     paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]
     return ours, paper
 

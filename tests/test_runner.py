@@ -110,3 +110,40 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
             parse_sweep(bad)
     with pytest.raises(ValueError, match="no task of the run takes it"):
         sweep_jobs(profile, tmp_path, "friction", (1.0,))
+
+
+@pytest.mark.slow
+def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tmp_path):
+    """The real pipeline (collect -> train -> derive -> eval, subprocesses) at toy size, straight and killed-then-
+    rerun: the same records and tables. ~2-3 min on 2 cores."""
+    import json
+
+    from phaforce_bench.runner.plan import RunProfile
+    from phaforce_bench.runner.report import write_report
+    from phaforce_bench.runner.scheduler import command
+
+    profile = RunProfile("toy", "smoke", tasks=("usb",), methods=("dp",), ablations={"phaforce_wo_fast": ("usb",)},
+                         demos=2, trials=2, workers=2)
+
+    def real_or_killed(stop_kind):
+        def launch(job, logfile):
+            if job.kind == stop_kind:
+                raise KeyboardInterrupt
+            return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT)
+        return launch
+
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    run_jobs(plan_jobs(profile, straight), straight, 2, log=lambda *a: None)
+    with pytest.raises(KeyboardInterrupt):
+        run_jobs(plan_jobs(profile, resumed), resumed, 2, launch=real_or_killed("eval"), log=lambda *a: None)
+    assert not list((resumed / "eval").glob("*.summary.json"))
+    done_before = {j.name for j in plan_jobs(profile, resumed) if j.done.exists()}
+    assert "collect usb" in done_before
+    timing = run_jobs(plan_jobs(profile, resumed), resumed, 2, log=lambda *a: None)
+    assert not timing["failed"] and set(timing["skipped"]) == done_before  # nothing finished is done again
+    assert write_report(straight, profile) == write_report(resumed, profile)
+    for path in (straight / "eval").glob("*.jsonl"):
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        again = [json.loads(x) for x in (resumed / "eval" / path.name).read_text().splitlines()]
+        assert [(r["seed"], r["success"], r["metrics"]) for r in rows] == \
+            [(r["seed"], r["success"], r["metrics"]) for r in again]
