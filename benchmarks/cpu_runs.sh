@@ -7,7 +7,7 @@
 # (the same CAP and Slow networks, bit for bit; benchmarks/derive_wo_fast.py).
 # With CURVES=1 the checkpoints the profile keeps along the way (policy_step<N>.pt) are evaluated too,
 # into results/learning/ (the learning curves: benchmarks/plot_learning_curves.py).
-# Resumable: a finished run or evaluation is skipped, an interrupted training run resumes.
+# Resumable: a finished run or evaluation is skipped, an interrupted training run or evaluation resumes.
 # Usage: [CURVES=1] bash benchmarks/cpu_runs.sh METHOD [TASK ...]
 #   (two shells at a time, one core each, on disjoint tasks: two runs of one task would race)
 set -euo pipefail
@@ -26,7 +26,7 @@ for task in $tasks; do
   fi
   touch "$out/done"
   [ -f "results/eval_${method}_${task}.summary.json" ] ||
-    phaforce-bench eval --checkpoint "$out/policy.pt" --task "$task" --trials 20 --seed 1000 --out "results/eval_${method}_${task}.jsonl"
+    phaforce-bench eval --checkpoint "$out/policy.pt" --task "$task" --trials 20 --seed 1000 --out "results/eval_${method}_${task}.jsonl" --resume
   [ "${CURVES:-0}" = 1 ] || continue
   mkdir -p results/learning
   for ckpt in "$out"/policy_step*.pt; do
