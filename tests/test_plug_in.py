@@ -238,6 +238,10 @@ def test_episode_metrics_summarise_the_insertion(envs):
     m = CHARGER.episode_metrics(ep.evaluations, phase)
     assert set(m) == set(CHARGER.metrics)
     assert m["success"] == 1.0 and m["depth_error_mm"] < 1.0 and m["recoveries"] == 0.0
+    assert m["success_once"] == 1.0
+    pushed_out = ep.evaluations[:-1] + [{**ep.evaluations[-1], "success": False}]  # seated once, not at the end
+    m = CHARGER.episode_metrics(pushed_out, phase)
+    assert m["success"] == 0.0 and m["success_once"] == 1.0
 
 
 # ------------------------------------------------------------------ env contract

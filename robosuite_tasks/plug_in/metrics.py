@@ -4,17 +4,21 @@ import numpy as np
 
 from robosuite_tasks.plug_in.constants import PHASES
 
-PLUG_IN_METRICS = ("success", "depth_error_mm", "axis_angle_error_deg", "recoveries", "max_penetration_mm")
+PLUG_IN_METRICS = ("success", "success_once", "depth_error_mm", "axis_angle_error_deg", "recoveries",
+                   "max_penetration_mm")
 
 
 def plug_in_metrics(evaluations, phases):
-    """Per-episode figures: success (seated and aligned), final depth and axis errors, recoveries."""
+    """Per-episode figures: success (seated and aligned at the end of the episode, the task's success), success_once
+    (seated and aligned at some step: a plug seated and then pushed out again counts here, not in success; robomimic
+    ends a rollout there, ManiSkill reports both), final depth and axis errors, recoveries."""
     last = evaluations[-1]
     phases = np.asarray(phases)
     recovery = PHASES.index("recovery")
     starts = np.flatnonzero((phases[1:] == recovery) & (phases[:-1] != recovery)) if len(phases) > 1 else []
     return {
         "success": float(last["success"]),
+        "success_once": float(any(e["success"] for e in evaluations)),
         "depth_error_mm": 1000.0 * last["depth_error"],
         "axis_angle_error_deg": last["axis_angle_error"],
         "recoveries": float(len(starts)),
