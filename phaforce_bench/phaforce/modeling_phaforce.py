@@ -192,10 +192,6 @@ class PhaForceWoFast(PhaForcePolicy):
     config_class = PhaForceWoFastConfig
     derived_from = PhaForcePolicy.name  # its two stages are PhaForce's, bit for bit: see without_fast
 
-    @classmethod
-    def derive(cls, trained):
-        return without_fast(trained)
-
 
 def without_fast(policy):
     """The w/o Fast variant of a trained PhaForce: its CAP and Slow networks, no corrector.
@@ -205,8 +201,4 @@ def without_fast(policy):
     ablation without a second training run."""
     if policy.config.use_fast is False or policy.name != PhaForcePolicy.name:
         raise ValueError(f"without_fast needs a trained {PhaForcePolicy.name!r} policy, got {policy.name!r}")
-    config = PhaForceWoFastConfig.from_dict({**policy.config.to_dict(), "method": PhaForceWoFast.name,
-                                             "use_fast": False})
-    derived = PhaForceWoFast(config, policy.shapes, policy.task)
-    derived.load_state_dict({k: v for k, v in policy.state_dict().items() if not k.startswith("fast.")}, strict=True)
-    return derived.eval()
+    return PhaForceWoFast.derive(policy)

@@ -201,12 +201,26 @@ class Policy(nn.Module):
                              f"{', no width' if config.gripper_obs == 'none' else ' + gripper 1'})")
 
     # A variant built from another method's trained policy instead of its own training run (e.g. PhaForce w/o
-    # Fast from PhaForce): that method's name here, and `derive(policy)` returns the variant.
+    # Fast from PhaForce, whose first stages it would reproduce bit for bit): that method's name; see derive.
     derived_from: Optional[str] = None
 
     @classmethod
     def derive(cls, trained):
-        raise NotImplementedError(f"{cls.__name__} is trained, not derived (derived_from is None)")
+        """This variant from `trained`, a finished policy of `derived_from`: the trained config with the variant's
+        own defaults where they differ from the source method's (e.g. use_fast=False), and the trained weights of
+        every module the variant has. A variant with a module the source lacks cannot be derived."""
+        if cls.derived_from is None or trained.name != cls.derived_from:
+            raise ValueError(f"{cls.name} is derived from {cls.derived_from!r} policies, not from {trained.name!r}")
+        source, mine = type(trained.config)().to_dict(), cls.config_class().to_dict()
+        changes = {k: v for k, v in mine.items() if source.get(k) != v}
+        config = cls.config_class.from_dict({**trained.config.to_dict(), **changes})
+        derived = cls(config, trained.shapes, trained.task)
+        weights, own = trained.state_dict(), derived.state_dict()
+        missing = sorted(k for k in own if k not in weights)
+        if missing:
+            raise ValueError(f"{cls.name} has weights {trained.name} does not ({missing[:3]}...): it must be trained")
+        derived.load_state_dict({k: weights[k] for k in own}, strict=True)
+        return derived.eval()
 
     @classmethod
     def dataset_options(cls, config):
