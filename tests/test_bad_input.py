@@ -190,3 +190,16 @@ def test_a_proprio_shape_that_disagrees_with_gripper_obs_is_refused_naming_both(
 def test_perf_corrector_of_a_method_without_a_corrector_names_it(capsys):
     code, err = run(["perf", "--corrector", "--methods", "dp"], capsys)
     assert code == 2 and "'dp' has no corrector" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--tasks", "usbb"], "unknown task 'usbb': expected one of"),
+    (["--methods", "dpp"], "unknown method 'dpp': expected one of"),
+    (["--profile", "fast"], "--profile 'fast': expected one of ['cpu', 'paper', 'quick']"),
+    (["--sweep", "board_raise"], "--sweep 'board_raise': expected PARAM=V1,V2"),
+    (["--sweep", "friction=1,2"], "--sweep friction: no task of the run takes it"),
+])
+def test_run_names_a_bad_task_method_profile_or_sweep_before_any_work(argv, message, tmp_path, capsys):
+    code, err = run(["run", *argv, "--out", str(tmp_path / "study")], capsys)
+    assert code == 2 and message in err
+    assert not (tmp_path / "study").exists()
