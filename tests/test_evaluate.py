@@ -84,7 +84,8 @@ def test_the_video_shows_the_three_cameras_with_the_phase_and_the_force_under_th
     green = (frames[1][32 + 20:32 + 30, 80:] == [80, 170, 90]).all(-1).sum()
     assert red > 0 and green > 0  # 30 N draws an over-pressure bar, 12 N a normal one
     write_video(tmp_path / "v.gif", frames, fps=24)
-    assert (tmp_path / "v.gif").stat().st_size > 1000
+    write_video(tmp_path / "v.mp4", frames, fps=24)  # H.264 through imageio-ffmpeg
+    assert (tmp_path / "v.gif").stat().st_size > 1000 and (tmp_path / "v.mp4").stat().st_size > 1000
 
 
 def test_eval_video_of_the_first_trial(tmp_path):
