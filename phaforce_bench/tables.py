@@ -194,19 +194,31 @@ def ablation_table(summaries, profile=None):
     return table
 
 
+def _declared_order(task, modes):
+    """`modes` in the order the task declares them (TaskSpec.failure_modes), then any others by name."""
+    from phaforce_bench.registry import get_task
+
+    try:
+        declared = [m for m in get_task(task).failure_modes if m in modes]
+    except ValueError:  # a task this process does not know: the records' names, sorted
+        declared = []
+    return declared + sorted(set(modes) - set(declared))
+
+
 def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
     """Failed trials per failure mode (the task's own classification, e.g. robosuite_tasks/plug_in/metrics.py),
     one row per method, one column per (task, mode); "-" where a summary predates the classification."""
     by_method = _by_method(summaries, profile)
-    modes = {t: [] for t in tasks}  # in the task's declared order, as the summaries list them
+    recorded = {t: set() for t in tasks}
     for by_task in by_method.values():
         for t in tasks:
-            modes[t] += [m for m in by_task.get(t, {}).get("failure_modes", {}) if m not in modes[t]]
-    columns = [(t, m) for t in tasks for m in modes[t]]
+            recorded[t] |= set(by_task.get(t, {}).get("failure_modes", {}))
+    columns = [(t, m) for t in tasks for m in _declared_order(t, recorded[t])]
     table = Table("failure_modes", "Failed trials by failure mode, classified from each trial's trajectory.",
                   ["Method"] + [f"{TASK_LABELS.get(t, t)}: {m.replace('_', ' ')}" for t, m in columns],
                   csv_columns=["method"] + [f"{t}_{m}" for t, m in columns])
-    for method in _ordered(by_method, MAIN_METHODS) + [m for m in ABLATION_METHODS if m in by_method]:
+    main = _ordered(by_method, MAIN_METHODS)
+    for method in main + [m for m in ABLATION_METHODS if m in by_method and m not in main]:
         by_task, values, row = by_method.get(method, {}), {"method": method}, [method_label(method)]
         for t, m in columns:
             count = by_task.get(t, {}).get("failure_modes", {}).get(m)
