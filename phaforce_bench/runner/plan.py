@@ -127,13 +127,13 @@ def plan_jobs(profile, out):
         source = getattr(cls, "derived_from", None)
         if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
             source_run = out / "runs" / f"{source}_{demo}"
-            src = add(Job("train", f"train {source} on {demo}", _train_argv(source, demo, data, profile, source_run),
+            src = add(Job("train", _fit_job_name(source, demo), _train_argv(source, demo, data, profile, source_run),
                           done=source_run / "done", needs=(collect,), task=demo, method=source))
-            fit = add(Job("derive", f"derive {method} on {demo}",
+            fit = add(Job("derive", _fit_job_name(method, demo),
                           ["-m", "phaforce_bench.runner.derive", method, str(source_run), str(run)],
                           done=run / "done", needs=(src,), task=demo, method=method))
         else:
-            fit = add(Job("train", f"train {method} on {demo}", _train_argv(method, demo, data, profile, run),
+            fit = add(Job("train", _fit_job_name(method, demo), _train_argv(method, demo, data, profile, run),
                           done=run / "done", needs=(collect,), task=demo, method=method))
         jsonl = out / "eval" / f"eval_{method}_{task}.jsonl"
         add(Job("eval", f"eval {method} on {task}", ["eval", "--checkpoint", str(run / "policy.pt"), "--task", task,
@@ -183,8 +183,7 @@ def sweep_jobs(profile, out, param, values):
         if task not in tasks:
             continue
         run = out / "runs" / f"{method}_{get_task(task).demo_task}"
-        fit = f"derive {method} on {get_task(task).demo_task}" if getattr(method_class(method), "derived_from", None) \
-            else f"train {method} on {get_task(task).demo_task}"
+        fit = _fit_job_name(method, get_task(task).demo_task)
         for value in values:
             jsonl = Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl"
             option = [EXECUTOR_SWEEPS[param], str(value)] if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
@@ -195,6 +194,12 @@ def sweep_jobs(profile, out, param, values):
                             done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,),
                             task=task, method=method))
     return jobs
+
+
+def _fit_job_name(method, demo_task):
+    """The job that makes `method`'s policy for `demo_task`: its training run, or its derivation (derived_from)."""
+    verb = "derive" if getattr(method_class(method), "derived_from", None) else "train"
+    return f"{verb} {method} on {demo_task}"
 
 
 def _train_argv(method, task, data, profile, run):
