@@ -1,5 +1,7 @@
 """Paired comparison of two methods evaluated on the same seeds: per task, the trials only one of them solved and
-McNemar's exact test (two-sided binomial on the discordant pairs).
+McNemar's exact test (two-sided binomial on the discordant pairs; phaforce_bench.stats.mcnemar_exact).
+The runner and `phaforce-bench tables` print the same comparison for PhaForce (tables.paired_table); this script
+compares any two, diagnostics included.
 
     python benchmarks/paired.py phaforce dp [--tasks charger usb drawer wipe-id wipe-ood] [--results results]
 
@@ -9,17 +11,9 @@ A method is read from <results>/eval_<method>_<task>.jsonl; "folder/name" reads 
 
 import argparse
 import json
-import math
 from pathlib import Path
 
-
-def mcnemar_exact(only_a, only_b):
-    """Two-sided exact McNemar p-value from the discordant counts."""
-    n = only_a + only_b
-    if n == 0:
-        return 1.0
-    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
-    return min(1.0, 2 * tail)
+from phaforce_bench.stats import mcnemar_exact
 
 
 def outcomes(results, method, task):

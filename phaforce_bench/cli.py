@@ -19,6 +19,7 @@ import importlib
 import json
 import os
 import shlex
+import signal
 import sys
 from pathlib import Path
 
@@ -146,12 +147,13 @@ def _cmd_plot(args):
 def _cmd_run(args):
     from phaforce_bench.io import check_writable
     from phaforce_bench.runner.plan import evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs
-    from phaforce_bench.runner.report import update_run_record, write_report
+    from phaforce_bench.runner.report import check_results_folder, update_run_record, write_report
     from phaforce_bench.runner.scheduler import run_jobs
 
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
     out = Path(args.out or f"results/{profile.name}")
     check_writable(out / "run.json", "--out")
+    check_results_folder(out, profile)
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
         jobs += sweep_jobs(profile, out, *parse_sweep(text))
@@ -160,8 +162,19 @@ def _cmd_run(args):
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
           f"a time; writing {out}")
     command = "phaforce-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    timing = run_jobs(jobs, out, profile.workers)
-    record = update_run_record(out, profile, command, timing)
+    session = datetime.datetime.now().isoformat(timespec="seconds")
+
+    def record_so_far(timing):  # after every job: a killed run still reports the wall time it spent
+        update_run_record(out, profile, command, timing, session)
+
+    # A SIGTERM (the session ending, `kill`) unwinds like Ctrl-C: the scheduler stops its jobs, which leave whole
+    # files only, and the same command continues the run.
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    try:
+        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    record = update_run_record(out, profile, command, timing, session)
     text = write_report(out, profile)
     if text:
         print("\n" + text)
@@ -173,10 +186,10 @@ def _cmd_run(args):
 
 
 def _cmd_tables(args):
-    from phaforce_bench.tables import all_tables, load_summaries, summary_files, to_markdown, write_tables
+    from phaforce_bench.tables import all_tables, load_outcomes, load_summaries, summary_files, to_markdown, write_tables
 
-    summaries = load_summaries(summary_files(args.results))
-    ours, paper = all_tables(summaries, args.profile)
+    files = summary_files(args.results)
+    ours, paper = all_tables(load_summaries(files), args.profile, load_outcomes(files))
     if args.out:
         write_tables(ours + paper, args.out)
     for heading, tables in (("This benchmark (simulation)", ours), ("The paper (real robot), for comparison", paper)):

@@ -20,3 +20,13 @@ def format_rate(successes, trials):
         return "n/a"
     lo, hi = wilson_interval(successes, trials)
     return f"{100 * successes / trials:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] ({successes}/{trials})"
+
+
+def mcnemar_exact(only_a, only_b):
+    """Two-sided exact McNemar p-value of a paired comparison from its discordant counts: the trials only A solved
+    and those only B solved (a binomial test of only_a against n = only_a + only_b at 1/2). 1.0 without any."""
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
+    return min(1.0, 2 * tail)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from phaforce_bench import paper_results
-from phaforce_bench.stats import wilson_interval
+from phaforce_bench.stats import mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
 TASK_LABELS = {"charger": "Charger", "usb": "USB", "drawer": "Drawer", "wipe-id": "Wipe-ID", "wipe-ood": "Wipe-OOD"}
@@ -70,6 +70,28 @@ def load_summaries(paths):
         if run["task"] in out.setdefault(key, {}):
             raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
         out[key][run["task"]] = results
+    return out
+
+
+def load_outcomes(paths):
+    """{(method, profile): {task: {seed: success}}} from the per-trial JSONL beside each summary file (<name>.jsonl
+    next to <name>.summary.json): what a paired comparison needs. A summary copied without its trials has no
+    pairs ("-" in the paired table); trials that cannot be read are an error naming the file."""
+    out = {}
+    for path in sorted(Path(p) for p in paths):
+        trials = path.with_name(path.name.replace(".summary.json", ".jsonl"))
+        if not trials.exists():
+            continue
+        try:
+            rows = [json.loads(line) for line in trials.read_text().splitlines() if line.strip()]
+        except (OSError, json.JSONDecodeError) as e:
+            raise RecordError(f"{trials}: the trials of {path.name} are not readable JSONL ({e})") from None
+        rows = [r for r in rows if "seed" in r and "run" in r]
+        if not rows:
+            continue
+        run = rows[0]["run"]
+        out.setdefault((run["method"], run.get("profile") or "?"), {})[run["task"]] = \
+            {r["seed"]: bool(r["success"]) for r in rows}
     return out
 
 
@@ -228,6 +250,39 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
     return table
 
 
+def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
+    """`reference` against every other method on the seeds both were evaluated on, per task: the trials only the
+    reference solved : only the other solved, and McNemar's exact two-sided p (phaforce_bench.stats.mcnemar_exact).
+    20 trials tell few differences apart; this says which. "-" where either lacks the task; a pair evaluated on
+    different seeds is an error (not a paired comparison)."""
+    by_method = _by_method(outcomes, profile)
+    ref = by_method.get(reference, {})
+    table = Table(f"paired_{reference}", f"{method_label(reference)} against each method on the same seeds: trials only "
+                  f"{method_label(reference)} solved : only the other solved, and McNemar's exact p (two-sided).",
+                  ["Method"] + [TASK_LABELS.get(t, t) for t in tasks],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in tasks for k in ("only_reference", "only_method", "p")])
+    main = _ordered(by_method, MAIN_METHODS)
+    for method in main + [m for m in ABLATION_METHODS if m in by_method and m not in main]:
+        if method == reference:
+            continue
+        row, values = [method_label(method)], {"method": method}
+        for t in tasks:
+            a, b = ref.get(t), by_method.get(method, {}).get(t)
+            if a is None or b is None:
+                row.append(MISSING)
+                continue
+            if sorted(a) != sorted(b):
+                raise RecordError(f"{reference} and {method} on {t} were evaluated on different seeds "
+                                  f"({len(a)} and {len(b)} trials): not a paired comparison")
+            only_a = sum(a[s] and not b[s] for s in a)
+            only_b = sum(b[s] and not a[s] for s in a)
+            p = mcnemar_exact(only_a, only_b)
+            row.append(f"{only_a}:{only_b} (p {p:.2g})")
+            values.update({f"{t}_only_reference": only_a, f"{t}_only_method": only_b, f"{t}_p": p})
+        table.add(row, values)
+    return table
+
+
 def sweep_table(points, param, task):
     """A sweep's curve as a table: one row per method, one column per value of `param`, each cell the success
     rate (%) and, on wiping, the mean F_n. points: {value: summaries (load_summaries) evaluated at that value}."""
@@ -353,13 +408,14 @@ def has_numbers(table):
         len(table.header) > 1
 
 
-def all_tables(summaries, profile=None):
+def all_tables(summaries, profile=None, outcomes=None):
     """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
-    order (the main table always)."""
+    order (the main table always); with `outcomes` (load_outcomes), PhaForce's paired comparisons after them."""
     ours = [main_table(summaries, profile)]
     ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
-                         ablation_table(summaries, profile), failure_mode_table(summaries, profile=profile))
-             if has_numbers(t)]
+                         ablation_table(summaries, profile), failure_mode_table(summaries, profile=profile),
+                         paired_table(outcomes, profile) if outcomes else None)
+             if t is not None and has_numbers(t)]
     paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]
     return ours, paper
 

@@ -1,6 +1,7 @@
 """`phaforce-bench run`: the plan covers the paper's tables, the scheduler respects dependencies, skips what is
 done, goes on past a failure, and a killed run continues where it stopped."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -142,8 +143,75 @@ def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tm
     timing = run_jobs(plan_jobs(profile, resumed), resumed, 2, log=lambda *a: None)
     assert not timing["failed"] and set(timing["skipped"]) == done_before  # nothing finished is done again
     assert write_report(straight, profile) == write_report(resumed, profile)
+    assert json.loads((resumed / "configs" / "dp_usb.json").read_text())["method"] == "dp"  # beside the tables
     for path in (straight / "eval").glob("*.jsonl"):
         rows = [json.loads(x) for x in path.read_text().splitlines()]
         again = [json.loads(x) for x in (resumed / "eval" / path.name).read_text().splitlines()]
         assert [(r["seed"], r["success"], r["metrics"]) for r in rows] == \
             [(r["seed"], r["success"], r["metrics"]) for r in again]
+
+
+def test_a_killed_run_keeps_the_record_of_the_jobs_it_finished(tmp_path):
+    from phaforce_bench.runner.report import update_run_record
+
+    profile, seen = resolve_profile("quick"), []
+
+    def record(timing):
+        seen.append(list(timing["finished"]))
+        update_run_record(tmp_path, profile, "phaforce-bench run", timing, session="s1")
+
+    with pytest.raises(KeyboardInterrupt):
+        run_jobs(fake_jobs(tmp_path), tmp_path, workers=1, launch=launcher(tmp_path, stop_at="c"), log=lambda *a: None,
+                 on_change=record)
+    assert seen[-1] == ["a", "b"]  # recorded as each job ended: the kill does not lose them
+    rec = json.loads((tmp_path / "run.json").read_text())
+    assert len(rec["sessions"]) == 1 and rec["sessions"][0]["jobs_run"] == 2  # one entry per session, replaced
+    update_run_record(tmp_path, profile, "phaforce-bench run", {"finished": ["c", "d"], "skipped": ["a", "b"],
+                                                                 "failed": {}, "durations": {}, "wall_s": 5.0}, "s2")
+    rec = json.loads((tmp_path / "run.json").read_text())
+    assert [s["session"] for s in rec["sessions"]] == ["s1", "s2"]
+    assert rec["total_wall_s"] == pytest.approx(sum(s["wall_s"] for s in rec["sessions"]))
+
+
+def test_a_results_folder_of_another_profile_or_version_is_refused(tmp_path):
+    from phaforce_bench.executor import EXECUTOR_VERSION
+    from phaforce_bench.runner.report import check_results_folder, update_run_record
+
+    quick, cpu = resolve_profile("quick"), resolve_profile("cpu")
+    check_results_folder(tmp_path, quick)  # an empty folder is fine
+    update_run_record(tmp_path, quick, "phaforce-bench run --profile quick",
+                      {"finished": [], "skipped": [], "failed": {}, "durations": {}, "wall_s": 0.0})
+    check_results_folder(tmp_path, resolve_profile("quick", methods=["dp"], workers=1))  # narrowing: the same study
+    with pytest.raises(ValueError, match="policy_profile = 'quick'.*another --out"):
+        check_results_folder(tmp_path, cpu)
+    (tmp_path / "eval").mkdir()
+    summary = tmp_path / "eval" / "eval_dp_wipe-id.summary.json"
+    from phaforce_bench.registry import get_task
+    summary.write_text(json.dumps({"run": {"task": "wipe-id", "task_version": get_task("wipe-id").version,
+                                           "executor_version": EXECUTOR_VERSION - 1}, "results": {}}))
+    with pytest.raises(ValueError, match=f"eval_dp_wipe-id.summary.json: evaluated with executor_version "
+                                         f"{EXECUTOR_VERSION - 1}, this code has {EXECUTOR_VERSION}"):
+        check_results_folder(tmp_path, quick)
+    from phaforce_bench.cli import main
+    assert main(["run", "--profile", "quick", "--out", str(tmp_path)]) == 2  # refused before any job starts
+
+
+def test_a_collection_takes_every_slot_and_runs_before_the_trainings(tmp_path):
+    profile = resolve_profile("cpu", workers=2)
+    jobs = plan_jobs(profile, tmp_path)
+    kinds = [j.kind for j in jobs]
+    assert kinds[:4] == ["collect"] * 4 and "collect" not in kinds[4:]
+    collect = jobs[0]
+    assert collect.slots == 2 and collect.argv[collect.argv.index("--workers") + 1] == "2"
+    started = []
+
+    def launch(job, logfile):
+        started.append(job.name)
+        return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.05)"])
+
+    two = [Job("collect", "c", ["c"], done=tmp_path / "c.done", slots=2),
+           Job("train", "t1", ["t"], done=tmp_path / "t1.done", needs=("c",)),
+           Job("train", "t2", ["t"], done=tmp_path / "t2.done")]
+    timing = run_jobs(two, tmp_path, workers=2, launch=launch, log=lambda *a: None)
+    assert sorted(timing["finished"]) == ["c", "t1", "t2"]
+    assert started == ["c", "t1", "t2"]  # t2, ready from the start, waited for the two slots c held

@@ -8,8 +8,9 @@ import json
 import pytest
 
 from phaforce_bench import paper_results
-from phaforce_bench.stats import wilson_interval
-from phaforce_bench.tables import (RecordError, ablation_table, failure_mode_table, load_summaries, main_table,
+from phaforce_bench.stats import mcnemar_exact, wilson_interval
+from phaforce_bench.tables import (RecordError, ablation_table, all_tables, failure_mode_table, load_outcomes,
+                                   load_summaries, main_table, paired_table,
                                    paper_ablation_table,
                                    paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
 
@@ -182,3 +183,38 @@ def test_a_sweep_is_a_table_of_success_and_force_per_value_and_a_plot(tmp_path):
     assert rows(table)["DP"] == ["60 [39, 78] (12.3 N)", "30 [15, 52] (12.3 N)", "0 [0, 16] (12.3 N)"]
     plot_sweep(table, "board_raise", tmp_path / "sweep.png")
     assert (tmp_path / "sweep.png").stat().st_size > 10_000
+
+
+def trials_file(folder, method, task, outcomes, profile="cpu", seed=1000):
+    """The per-trial JSONL beside a summary: trial i on seed + i, solved where outcomes[i]."""
+    run = {"method": method, "profile": profile, "task": task}
+    lines = [json.dumps({"trial": i, "seed": seed + i, "success": ok, "run": run}) for i, ok in enumerate(outcomes)]
+    (folder / f"eval_{method}_{task}.jsonl").write_text("\n".join(lines) + "\n")
+    return summary(folder, method, task, sum(outcomes), trials=len(outcomes), profile=profile)
+
+
+def test_mcnemars_exact_test_is_the_two_sided_binomial_on_the_discordant_trials():
+    assert mcnemar_exact(0, 0) == 1.0
+    assert mcnemar_exact(5, 0) == pytest.approx(2 / 32) == mcnemar_exact(0, 5)
+    assert mcnemar_exact(11, 0) == pytest.approx(2 / 2 ** 11)
+    assert mcnemar_exact(3, 3) == 1.0 and mcnemar_exact(6, 2) == pytest.approx(2 * 37 / 256)
+
+
+def test_the_paired_table_counts_the_trials_only_one_method_solved_on_the_same_seeds(tmp_path):
+    ref = [True] * 15 + [False] * 5
+    trials_file(tmp_path, "phaforce", "charger", ref)
+    trials_file(tmp_path, "dp", "charger", [True] * 10 + [False] * 8 + [True] * 2)  # 5 only PhaForce, 2 only DP
+    trials_file(tmp_path, "phaforce_wo_fast", "charger", ref)
+    trials_file(tmp_path, "dp", "usb", [True] * 20)  # PhaForce not evaluated on usb: no pair
+    files = sorted(tmp_path.glob("*.summary.json"))
+    table = paired_table(load_outcomes(files))
+    r = rows(table)
+    assert "PhaForce" not in r and r["DP"][:2] == [f"5:2 (p {mcnemar_exact(5, 2):.2g})", "-"]
+    assert r["PhaForce (w/o Fast)"][0] == "0:0 (p 1)"
+    dp = next(v for v in table.values if v["method"] == "dp")
+    assert (dp["charger_only_reference"], dp["charger_only_method"]) == (5, 2)
+    ours, _ = all_tables(load_summaries(files), outcomes=load_outcomes(files))
+    assert "paired_phaforce" in [t.name for t in ours]
+    trials_file(tmp_path, "dp", "charger", [True] * 19)  # one seed short: not a paired comparison
+    with pytest.raises(RecordError, match="different seeds"):
+        paired_table(load_outcomes(files))

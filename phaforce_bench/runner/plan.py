@@ -53,8 +53,11 @@ class RunProfile:
 RUN_PROFILES = {
     # The newcomer's first run: Wipe-ID demonstrations -> DP and PhaForce -> Wipe-ID and Wipe-OOD, with the force
     # figures beside the success rates (the quick training profile; sized to finish in ~20 min on 2 cores).
-    "quick": RunProfile("quick", "quick", tasks=("wipe-id", "wipe-ood"), methods=("dp", "phaforce"), ablations={},
-                        trials=10, description="Wipe-ID demos -> DP vs PhaForce on Wipe-ID / Wipe-OOD"),
+    # PhaForce w/o Fast costs no training (PhaForce's own networks without the corrector) and isolates what the
+    # force corrector does to F_n and the over-pressure: the run's force phenomenon.
+    "quick": RunProfile("quick", "quick", tasks=("wipe-id", "wipe-ood"), methods=("dp", "phaforce"),
+                        ablations={"phaforce_wo_fast": ("wipe-id", "wipe-ood")}, trials=10,
+                        description="Wipe-ID demos -> DP vs PhaForce (and w/o Fast) on Wipe-ID / Wipe-OOD"),
     # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
     "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations"),
     # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
@@ -73,6 +76,7 @@ class Job:
     needs: tuple = ()  # names of the jobs it waits for
     task: str = ""
     method: str = ""
+    slots: int = 1  # worker slots it takes: its own processes (collect spawns one episode worker per slot)
 
 
 def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None):
@@ -118,10 +122,12 @@ def plan_jobs(profile, out):
     for method, task in evaluations(profile):
         demo = get_task(task).demo_task
         data = out / "data" / f"{demo}.hdf5"
+        # Collecting takes every slot with that many episode workers: the first job of a run has the machine to
+        # itself, and a dataset does not depend on how many workers collected it (episode i has seed S + i).
         collect = add(Job("collect", f"collect {demo}", ["collect", "--task", demo, "--episodes", str(profile.demos),
                                                           "--obs", profile.obs_mode, "--seed", str(profile.demo_seed),
-                                                          "--out", str(data)],
-                          done=data.with_name(f"{data.name}.done"), task=demo))
+                                                          "--workers", str(profile.workers), "--out", str(data)],
+                          done=data.with_name(f"{data.name}.done"), task=demo, slots=profile.workers))
         run = out / "runs" / f"{method}_{demo}"
         cls = method_class(method)
         source = getattr(cls, "derived_from", None)
@@ -141,7 +147,8 @@ def plan_jobs(profile, out):
                                                      "--out", str(jsonl), "--resume"],
                 done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,), task=task,
                 method=method))
-    return jobs
+    # Every collection first: each takes all the slots, so none waits behind trainings that hold one.
+    return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
 
 
 EXECUTOR_SWEEPS = {"latency_steps": "--latency"}  # sweepable executor settings -> their eval option

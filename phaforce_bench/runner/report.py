@@ -4,6 +4,8 @@
     out/plots/success_rates.png       SR bars with their Wilson intervals, per task and method
     out/plots/normal_force_<task>.png F_n distributions while wiping, per method (Wipe-ID, Wipe-OOD)
     out/tables/sweep_<param>_<task>.*, out/plots/sweep_<param>_<task>.png   the curves of `--sweep` runs
+    out/configs/<run>.json            each trained policy's resolved config (runs/ itself holds checkpoints: not
+                                      for committing)
     out/summary.md                    all tables in one Markdown file, the simulation's first
     out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
 """
@@ -16,18 +18,58 @@ from pathlib import Path
 from phaforce_bench.io import atomic_write_json, atomic_write_text
 from phaforce_bench.machine import machine_description
 from phaforce_bench.plots import plot_force_histograms, plot_success_rates, plot_sweep
-from phaforce_bench.tables import RecordError, all_tables, load_summaries, sweep_table, to_markdown, write_tables
+from phaforce_bench.tables import RecordError, all_tables, load_outcomes, load_summaries, sweep_table, to_markdown, write_tables
 from phaforce_bench.version import code_version
 
 
-def update_run_record(out, profile, command, timing):
-    """Fold this session's timing into out/run.json (a run may take several sessions: each is kept)."""
+# What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
+# differ: narrowing a run adds to or reuses the same folder).
+PROFILE_KEYS = ("policy_profile", "demos", "trials", "demo_seed", "eval_seed", "obs_mode")
+
+
+def check_results_folder(out, profile):
+    """Refuse to continue a results folder whose finished work another profile or another version of the tasks or
+    the executor wrote: its jobs would be skipped as done and their numbers mixed with this run's."""
+    out = Path(out)
+    path = out / "run.json"
+    if path.exists():
+        try:
+            recorded = json.loads(path.read_text())["profile"]
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
+            raise ValueError(f"{path}: not a readable run record ({e}); move the folder aside or use another --out") \
+                from None
+        for key in PROFILE_KEYS:
+            if key in recorded and recorded[key] != getattr(profile, key):
+                raise ValueError(f"{out}: written with {key} = {recorded[key]!r} (profile {recorded.get('name')!r}), "
+                                 f"this run has {getattr(profile, key)!r}: use another --out")
+    from phaforce_bench.executor import EXECUTOR_VERSION
+    from phaforce_bench.registry import get_task
+
+    for summary in sorted(out.glob("eval/eval_*.summary.json")) + sorted(out.glob("sweeps/*/eval_*.summary.json")):
+        try:
+            run = json.loads(summary.read_text())["run"]
+        except (OSError, json.JSONDecodeError, KeyError) as e:
+            raise ValueError(f"{summary}: not a readable eval summary ({e}); delete it to evaluate again") from None
+        now = {"task_version": get_task(run["task"]).version, "executor_version": EXECUTOR_VERSION}
+        was = {"task_version": run.get("task_version"), "executor_version": run.get("executor_version", 1)}
+        for key in now:
+            if str(was[key]) != str(now[key]):
+                raise ValueError(f"{summary}: evaluated with {key} {was[key]}, this code has {now[key]}: its trials "
+                                 f"are not comparable with new ones; move {out} aside or use another --out")
+
+
+def update_run_record(out, profile, command, timing, session=None):
+    """Fold this session's timing into out/run.json (a run may take several sessions: each is kept; a record
+    written again by the same session, named by `session`, replaces its entry)."""
     path = Path(out) / "run.json"
     record = json.loads(path.read_text()) if path.exists() else {"sessions": []}
+    if session and record["sessions"] and record["sessions"][-1].get("session") == session:
+        record["sessions"].pop()
     record.update(command=command, profile=dataclasses.asdict(profile), code_version=code_version(),
                   machine=machine_description(), seeds={"demonstrations": f"{profile.demo_seed} + i",
                                                         "trials": f"{profile.eval_seed} + i"})
-    record["sessions"].append({"date": datetime.date.today().isoformat(), "code_version": code_version(),
+    record["sessions"].append({"session": session, "date": datetime.date.today().isoformat(),
+                               "code_version": code_version(),
                                "wall_s": round(timing["wall_s"], 1), "jobs_run": len(timing["finished"]),
                                "jobs_skipped": len(timing["skipped"]), "failed": timing["failed"],
                                "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()}})
@@ -51,17 +93,24 @@ def sweep_tables(out, profile):
     return tables
 
 
+def copy_configs(out):
+    """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs beside the tables."""
+    for config in sorted(Path(out).glob("runs/*/config.json")):
+        atomic_write_text(Path(out) / "configs" / f"{config.parent.name}.json", config.read_text())
+
+
 def write_report(out, profile):
     """Tables and summary.md from out/eval's records; returns the summary's Markdown ("" without records)."""
     out = Path(out)
+    copy_configs(out)
     files = sorted((out / "eval").glob("eval_*.summary.json"))
     if not files:
         return ""
     try:
-        summaries = load_summaries(files)
+        summaries, outcomes = load_summaries(files), load_outcomes(files)
+        ours, paper = all_tables(summaries, profile.policy_profile, outcomes)
     except RecordError as e:
         raise ValueError(f"{out}: {e}") from None
-    ours, paper = all_tables(summaries, profile.policy_profile)
     write_tables(ours + paper, out / "tables")
     (out / "plots").mkdir(exist_ok=True)
     plot_success_rates(ours[0], out / "plots" / "success_rates.png")

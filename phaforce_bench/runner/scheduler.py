@@ -62,9 +62,10 @@ class Progress:
                  f"ETA {_fmt(self.eta(pending, running, now))})")
 
 
-def run_jobs(jobs, out, workers=2, log=print, launch=None):
+def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
     """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
-    (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it)."""
+    (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
+    on_change(that dict so far) after each job ends, so a record of the run survives a kill."""
     launch = launch or (lambda job, logfile: subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT,
                                                               env=job_env()))
     started_at = time.monotonic()
@@ -78,6 +79,11 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None):
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
     progress = Progress(pending, workers, log)
+
+    def so_far():
+        return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),
+                "durations": dict(durations), "wall_s": time.monotonic() - started_at}
+
     if skipped:
         log(f"{len(skipped)} of {len(jobs)} jobs already done (their outputs exist): skipped")
     try:
@@ -89,7 +95,8 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None):
                     pending.remove(job)
                     failed[job.name] = f"not run: it needs {blocked[0]!r}, which failed"
                     continue
-                if len(running) < workers and all(n in finished for n in job.needs):
+                used = sum(j.slots for j, _, _, _ in running.values())
+                if used + min(job.slots, workers) <= workers and all(n in finished for n in job.needs):
                     pending.remove(job)
                     path = _log_path(out, job)
                     path.parent.mkdir(parents=True, exist_ok=True)
@@ -115,6 +122,8 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None):
                     what = f"FAILED ({failed[name]})"
                 progress.event(what, job, len(finished) - len(skipped), pending,
                                [(j, s) for j, _, s, _ in running.values()], time.monotonic())
+                if on_change:
+                    on_change(so_far())
             if running:
                 time.sleep(POLL_S)
     finally:
@@ -122,5 +131,4 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None):
             proc.terminate()
             proc.wait()
             logfile.close()
-    return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": failed,
-            "durations": durations, "wall_s": time.monotonic() - started_at}
+    return so_far()
