@@ -141,14 +141,15 @@ def _ordered(methods, wanted):
     return list(wanted) + sorted(others)
 
 
-def main_table(summaries, profile=None, methods=None):
+def main_table(summaries, profile=None, methods=None, name="main", what="Success rate (%) per task"):
     """The paper's Table "main": success rate (%) per task and the average (over the five tasks, "-" if one is
-    missing), with the Wilson interval in brackets."""
+    missing), with the Wilson interval in brackets. With methods=ABLATION_METHODS and another name: the same
+    layout for PhaForce's variants on every task they were evaluated on (table "variants")."""
     by_method = _by_method(summaries, profile)
     methods = _ordered(by_method, MAIN_METHODS) if methods is None else list(methods)
     counts = sorted({r["trials"] for m in methods for r in by_method.get(m, {}).values()})
     trials = f"{counts[0]} trials each" if len(counts) == 1 else "trials per cell as recorded"
-    table = Table("main", f"Success rate (%) per task, {trials}; [95 % Wilson interval].",
+    table = Table(name, f"{what}, {trials}; [95 % Wilson interval].",
                   ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
                   csv_columns=["method"] + [f"{t}_{k}" for t in TASKS for k in RATE_KEYS] + ["avg_sr"])
     for method in methods:
@@ -408,14 +409,28 @@ def has_numbers(table):
         len(table.header) > 1
 
 
+def without_empty_rows(table):
+    """The table less the rows that hold no measurement (methods a narrowed run did not evaluate)."""
+    keep = [i for i, v in enumerate(table.values) if any(x is not None for k, x in v.items() if k != "method")]
+    if keep:
+        table.cells = [table.cells[i] for i in keep]
+        table.values = [table.values[i] for i in keep]
+    return table
+
+
 def all_tables(summaries, profile=None, outcomes=None):
     """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
-    order (the main table always); with `outcomes` (load_outcomes), PhaForce's paired comparisons after them."""
+    order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
+    task they were evaluated on, the failure modes and, with `outcomes` (load_outcomes), PhaForce's paired
+    comparisons."""
+    variants = main_table(summaries, profile, methods=ABLATION_METHODS, name="variants",
+                          what="PhaForce and its variants: success rate (%) per task")
     ours = [main_table(summaries, profile)]
     ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
-                         ablation_table(summaries, profile), failure_mode_table(summaries, profile=profile),
+                         ablation_table(summaries, profile), variants, failure_mode_table(summaries, profile=profile),
                          paired_table(outcomes, profile) if outcomes else None)
              if t is not None and has_numbers(t)]
+    ours = [without_empty_rows(t) for t in ours]
     paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]
     return ours, paper
 

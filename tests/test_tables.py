@@ -138,8 +138,8 @@ def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_miss
     out = capsys.readouterr().out
     assert "## This benchmark (simulation)" in out and "## The paper (real robot), for comparison" in out
     names = {p.stem for p in (tmp_path / "tables").glob("*.tex")}
-    assert names == {"main", "wiping_wipe-id", "wiping_wipe-ood", "ablation", "paper_main", "paper_wiping_wipe-id",
-                     "paper_wiping_wipe-ood", "paper_ablation"}
+    assert names == {"main", "wiping_wipe-id", "wiping_wipe-ood", "ablation", "variants", "paper_main",
+                     "paper_wiping_wipe-id", "paper_wiping_wipe-ood", "paper_ablation"}
     assert all((tmp_path / "tables" / f"{n}{s}").exists() for n in names for s in (".md", ".csv"))
     assert main(["tables", str(tmp_path / "nowhere")]) == 2
     assert "nowhere: no such summary file or results folder" in capsys.readouterr().err
@@ -218,3 +218,14 @@ def test_the_paired_table_counts_the_trials_only_one_method_solved_on_the_same_s
     trials_file(tmp_path, "dp", "charger", [True] * 19)  # one seed short: not a paired comparison
     with pytest.raises(RecordError, match="different seeds"):
         paired_table(load_outcomes(files))
+
+
+def test_a_narrowed_runs_tables_leave_out_the_methods_it_did_not_evaluate(tmp_path):
+    summary(tmp_path, "dp", "charger", 8)
+    summary(tmp_path, "phaforce", "charger", 14)
+    summary(tmp_path, "phaforce_wo_fast", "charger", 6)
+    ours, _ = all_tables(load_summaries(tmp_path.glob("*.summary.json")))
+    by_name = {t.name: rows(t) for t in ours}
+    assert list(by_name["main"]) == ["DP", "PhaForce"]  # no all-"-" rows for DP (force-concat) and RDP
+    assert list(by_name["variants"]) == ["PhaForce (w/o Fast)", "PhaForce"]  # the variant's task beyond the paper's
+    assert by_name["variants"]["PhaForce (w/o Fast)"][0] == "30 [15, 52]"

@@ -17,6 +17,6 @@ class DPConfig(PolicyConfig):
     gripper_head: bool = False
     profiles: ClassVar[dict] = {
         "cpu": {"force_hidden": 32, "d_force": 64},
-        "quick": {"force_hidden": 32},
+        "quick": {"force_hidden": 32, "d_force": 64},
         "smoke": {"force_hidden": 16},
     }

@@ -43,8 +43,8 @@ class PhaForceConfig(PolicyConfig):
         # CAP fits the 41.7 ms control period in image mode on a CPU (BENCHMARKS.md, "PhaForce: speed").
         "cpu": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64, "cap_vision_width": 16,
                 "cap_train_steps": 1500, "fast_train_steps": 1500},
-        "quick": {"force_hidden": 32, "cap_hidden": 64, "fast_hidden": 64, "cap_train_steps": 300,
-                  "fast_train_steps": 300},
+        "quick": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64, "cap_vision_width": 16,
+                  "cap_train_steps": 500, "fast_train_steps": 500},
         "smoke": {"force_hidden": 16, "d_force": 32, "cap_hidden": 32, "fast_hidden": 32, "fast_force_hidden": 16,
                   "num_heads": 4, "cap_train_steps": 10, "fast_train_steps": 10},
     }

@@ -97,8 +97,11 @@ PROFILES = {
     "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
             "batch_size": 64, "train_steps": 6000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250,
             "keep_checkpoints": (1500, 3000)},
-    "quick": {"obs_mode": "state", "d_model": 64, "unet_down_dims": (48, 96, 192), "batch_size": 32,
-              "train_steps": 600, "warmup_steps": 50, "lr": 3e-4, "checkpoint_every": 200},
+    # quick: `run --profile quick`'s budget (<= 20 min for the whole run on 2 cores): the cpu networks, a third of
+    # its steps. Too few to solve wiping (DP's cpu learning curve is 0/20 on Wipe-ID at 1500 and 3000 steps);
+    # enough for the force figures (BENCHMARKS.md, "The quick run").
+    "quick": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192), "batch_size": 64,
+              "train_steps": 2000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
     "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "batch_size": 8,
               "train_steps": 20, "warmup_steps": 2, "lr": 1e-3, "checkpoint_every": 10},
 }

@@ -51,13 +51,13 @@ class RunProfile:
 
 
 RUN_PROFILES = {
-    # The newcomer's first run: Wipe-ID demonstrations -> DP and PhaForce -> Wipe-ID and Wipe-OOD, with the force
-    # figures beside the success rates (the quick training profile; sized to finish in ~20 min on 2 cores).
-    # PhaForce w/o Fast costs no training (PhaForce's own networks without the corrector) and isolates what the
-    # force corrector does to F_n and the over-pressure: the run's force phenomenon.
-    "quick": RunProfile("quick", "quick", tasks=("wipe-id", "wipe-ood"), methods=("dp", "phaforce"),
-                        ablations={"phaforce_wo_fast": ("wipe-id", "wipe-ood")}, trials=10,
-                        description="Wipe-ID demos -> DP vs PhaForce (and w/o Fast) on Wipe-ID / Wipe-OOD"),
+    # The newcomer's first run (<= 20 min on 2 cores): charger demonstrations -> DP and PhaForce (the quick training
+    # profile) -> 20 charger trials. PhaForce w/o Fast costs no training (PhaForce's own networks without the
+    # corrector) and isolates what the force corrector does. Not wiping: within this budget no policy reaches the
+    # wiping phase of Wipe-ID (measured: BENCHMARKS.md, "The quick run"); `--tasks wipe-id wipe-ood` runs it anyway.
+    "quick": RunProfile("quick", "quick", tasks=("charger",), methods=("dp", "phaforce"),
+                        ablations={"phaforce_wo_fast": ("charger", "usb", "wipe-id", "wipe-ood")},
+                        description="charger demos -> DP vs PhaForce (and PhaForce w/o Fast) on charger"),
     # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
     "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations"),
     # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
