@@ -3,12 +3,13 @@
 cd "$(dirname "$0")/.."
 python benchmarks/eval_table.py results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
 python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
+python benchmarks/rdp_mechanisms.py --table results/rdp/mechanisms_*.json > /tmp/rdp_mech_table.md
 python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood > /tmp/pb_table.md 2>/dev/null
 python -c "
 from pathlib import Path
 from phaforce_bench.tables import failure_mode_table, load_summaries, to_markdown
 print(to_markdown(failure_mode_table(load_summaries(Path('results').glob('eval_*.summary.json')))))" > /tmp/modes.md 2>/dev/null
-{ python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori; do
+{ python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori rdp; do
     python benchmarks/paired.py phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
 python - <<'PY'
 import re
@@ -20,7 +21,8 @@ readme_table = (table + "\n\nWiping figures (mean over trials; F_n is the sponge
 blocks = {"RESULTS_TABLE": full, "MECHANISMS_TABLE": open("/tmp/mech_table.md").read().rstrip(),
           "PAIRED_TABLES": open("/tmp/paired.md").read().rstrip(), "README_TABLE": readme_table,
           "PB_ISOLATION_TABLE": open("/tmp/pb_table.md").read().rstrip(),
-          "FAILURE_MODES_TABLE": open("/tmp/modes.md").read().rstrip()}
+          "FAILURE_MODES_TABLE": open("/tmp/modes.md").read().rstrip(),
+          "RDP_MECHANISMS_TABLE": open("/tmp/rdp_mech_table.md").read().rstrip()}
 for p in ("BENCHMARKS.md", "README.md"):
     s = open(p).read()
     for key, text in blocks.items():
