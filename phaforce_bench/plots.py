@@ -81,7 +81,7 @@ def plot_success_rates(table, out, title="Success rate per task (95 % Wilson int
         raise ValueError("no evaluated method in the table: nothing to plot")
     tasks = [t for t in TASKS if any(f"{t}_sr" in v for v in rows)]
     width = 0.8 / len(rows)
-    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(tasks), 3.4))
+    fig, ax = plt.subplots(figsize=(max(4.5, 1.6 + 0.25 * len(rows) * len(tasks)), 3.4))
     for i, v in enumerate(rows):
         x = np.arange(len(tasks)) + (i - (len(rows) - 1) / 2) * width
         sr = np.array([v.get(f"{t}_sr", np.nan) for t in tasks], float)

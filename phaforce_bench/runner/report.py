@@ -18,7 +18,8 @@ from pathlib import Path
 from phaforce_bench.io import atomic_write_json, atomic_write_text
 from phaforce_bench.machine import machine_description
 from phaforce_bench.plots import plot_force_histograms, plot_success_rates, plot_sweep
-from phaforce_bench.tables import RecordError, all_tables, load_outcomes, load_summaries, sweep_table, to_markdown, write_tables
+from phaforce_bench.tables import (ABLATION_METHODS, MAIN_METHODS, RecordError, all_tables, load_outcomes,
+                                   load_summaries, main_table, sweep_table, to_markdown, write_tables)
 from phaforce_bench.version import code_version
 
 
@@ -93,6 +94,14 @@ def sweep_tables(out, profile):
     return tables
 
 
+def _plotted(summaries, profile):
+    """The run's evaluated methods for the SR bars: the paper's main rows, any other, then PhaForce's variants."""
+    evaluated = {m for m, p in summaries if p == profile.policy_profile}
+    others = sorted(evaluated - set(MAIN_METHODS) - set(ABLATION_METHODS))
+    return [m for m in MAIN_METHODS if m in evaluated] + others + \
+        [m for m in ABLATION_METHODS if m in evaluated and m not in MAIN_METHODS]
+
+
 def copy_configs(out):
     """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs beside the tables."""
     for config in sorted(Path(out).glob("runs/*/config.json")):
@@ -113,7 +122,8 @@ def write_report(out, profile):
         raise ValueError(f"{out}: {e}") from None
     write_tables(ours + paper, out / "tables")
     (out / "plots").mkdir(exist_ok=True)
-    plot_success_rates(ours[0], out / "plots" / "success_rates.png")
+    plot_success_rates(main_table(summaries, profile.policy_profile, methods=_plotted(summaries, profile)),
+                       out / "plots" / "success_rates.png")
     for task in ("wipe-id", "wipe-ood"):
         by_method = {m: tasks[task] for (m, p), tasks in summaries.items() if task in tasks and p == profile.policy_profile}
         if any("histograms" in r for r in by_method.values()):
