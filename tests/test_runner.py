@@ -25,6 +25,8 @@ def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
     assert jobs["eval phaforce on wipe-ood"].needs == ("train phaforce on wipe-id",)
     assert jobs["derive phaforce_wo_fast on usb"].needs == ("train phaforce on usb",)  # not trained a second time
     assert "train phaforce_wo_fast on usb" not in jobs
+    figure = jobs["plot phaforce on wipe-ood"]  # the contact / phase / F_z figure of the first trial's seed
+    assert figure.needs == ("train phaforce on wipe-id",) and figure.argv[figure.argv.index("--seed") + 1] == "1000"
     assert profile.eval_seed >= profile.demo_seed + 3 * profile.demos  # trial seeds never seed a demonstration
 
 

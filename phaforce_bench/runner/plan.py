@@ -31,6 +31,8 @@ MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
 ABLATIONS = {"phaforce_wo_pb": ("usb", "wipe-ood"), "phaforce_wo_ori": ("usb", "wipe-ood"),
              "phaforce_wo_fast": ("usb", "wipe-id", "wipe-ood")}
 
+EPISODE_FIGURE_METHODS = ("phaforce",)  # `phaforce-bench plot` needs a contact-aware phase predictor
+
 
 @dataclass(frozen=True)
 class RunProfile:
@@ -69,7 +71,7 @@ RUN_PROFILES = {
 class Job:
     """One phaforce-bench command of the run. `done` is the file whose existence proves it finished."""
 
-    kind: str  # collect | train | derive | eval
+    kind: str  # collect | train | derive | eval | plot
     name: str  # e.g. "train phaforce on usb"
     argv: list  # the command's arguments after `phaforce-bench` (derive: a python -m module)
     done: Path
@@ -147,6 +149,11 @@ def plan_jobs(profile, out):
                                                      "--out", str(jsonl), "--resume"],
                 done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,), task=task,
                 method=method))
+        if method in EPISODE_FIGURE_METHODS:  # the paper's contact / phase / F_z figure, on the first trial's seed
+            add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(run / "policy.pt"), "--task", task,
+                                                         "--seed", str(profile.eval_seed), "--out",
+                                                         str(out / "plots" / f"episode_{method}_{task}.png")],
+                    done=run / f"episode_{task}.done", needs=(fit,), task=task, method=method))
     # Every collection first: each takes all the slots, so none waits behind trainings that hold one.
     return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
 

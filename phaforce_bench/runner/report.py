@@ -3,6 +3,8 @@
     out/tables/<table>.md|.csv|.tex   the paper's tables from the run's eval records, and the paper's own beside
     out/plots/success_rates.png       SR bars with their Wilson intervals, per task and method
     out/plots/normal_force_<task>.png F_n distributions while wiping, per method (Wipe-ID, Wipe-OOD)
+    out/plots/episode_phaforce_<task>.png  PhaForce's contact probability, phase belief and F_z over one trial
+                                      (a `plot` job of the plan, not written here)
     out/tables/sweep_<param>_<task>.*, out/plots/sweep_<param>_<task>.png   the curves of `--sweep` runs
     out/configs/<run>.json            each trained policy's resolved config (runs/ itself holds checkpoints: not
                                       for committing)

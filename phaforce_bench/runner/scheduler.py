@@ -16,7 +16,7 @@ from pathlib import Path
 
 POLL_S = 0.5
 # Rough durations (s) of a job of each kind before any has been timed in this run, for the first ETA.
-FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0}
+FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0}
 
 
 def job_env():
