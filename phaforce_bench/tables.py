@@ -296,7 +296,8 @@ def sweep_table(points, param, task):
                   ["Method"] + [f"{param}={v:g}" for v in values],
                   csv_columns=["method"] + [f"{k}@{v:g}" for v in values for k in ("sr", "sr_lo", "sr_hi",
                                                                                  "mean_normal_force")])
-    for method in _ordered(methods, [m for m in MAIN_METHODS + ABLATION_METHODS if m in methods]):
+    wanted = [m for m in dict.fromkeys(MAIN_METHODS + ABLATION_METHODS) if m in methods]  # phaforce once
+    for method in _ordered(methods, wanted):
         row, values_row = [method_label(method)], {"method": method}
         for v in values:
             results = next((tasks[task] for (m, _), tasks in points[v].items() if m == method and task in tasks), None)

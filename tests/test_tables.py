@@ -177,10 +177,12 @@ def test_a_sweep_is_a_table_of_success_and_force_per_value_and_a_plot(tmp_path):
     for value, k in ((0.0, 12), (0.02, 6), (0.04, 0)):
         folder = tmp_path / f"board_raise={value:g}"
         summary(folder.mkdir() or folder, "dp", "wipe-id", k)
+        summary(folder, "phaforce", "wipe-id", 10)
         points[value] = load_summaries(folder.glob("*.summary.json"))
     table = sweep_table(points, "board_raise", "wipe-id")
     assert table.header == ["Method", "board_raise=0", "board_raise=0.02", "board_raise=0.04"]
     assert rows(table)["DP"] == ["60 [39, 78] (12.3 N)", "30 [15, 52] (12.3 N)", "0 [0, 16] (12.3 N)"]
+    assert [r["markdown"][0] for r in table.cells] == ["DP", "PhaForce"]  # each method once
     plot_sweep(table, "board_raise", tmp_path / "sweep.png")
     assert (tmp_path / "sweep.png").stat().st_size > 10_000
 

@@ -82,7 +82,7 @@ def update_run_record(out, profile, command, timing, session=None):
 
 
 def sweep_tables(out, profile):
-    """One table per (parameter, task) swept in out/sweeps/<param>=<value>/."""
+    """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/."""
     points = {}  # param -> value -> summaries
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
@@ -92,7 +92,7 @@ def sweep_tables(out, profile):
     tables = []
     for param, by_value in points.items():
         tasks = sorted({t for summaries in by_value.values() for tasks in summaries.values() for t in tasks})
-        tables += [sweep_table(by_value, param, t) for t in tasks]
+        tables += [(param, sweep_table(by_value, param, t)) for t in tasks]
     return tables
 
 
@@ -133,9 +133,9 @@ def write_report(out, profile):
     parts = [f"# phaforce-bench run, profile `{profile.name}`\n", "## This benchmark (simulation)\n"]
     parts += [f"{t.caption}\n\n{to_markdown(t)}\n" for t in ours]
     parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]
-    for table in sweep_tables(out, profile):
+    for param, table in sweep_tables(out, profile):
         write_tables([table], out / "tables")
-        plot_sweep(table, table.name.split("_")[1], out / "plots" / f"{table.name}.png")
+        plot_sweep(table, param, out / "plots" / f"{table.name}.png")
         parts += [f"## Sweep: {table.caption}\n\n{to_markdown(table)}\n"]
     text = "\n".join(parts)
     atomic_write_text(out / "summary.md", text)
