@@ -217,3 +217,30 @@ def test_a_collection_takes_every_slot_and_runs_before_the_trainings(tmp_path):
     timing = run_jobs(two, tmp_path, workers=2, launch=launch, log=lambda *a: None)
     assert sorted(timing["finished"]) == ["c", "t1", "t2"]
     assert started == ["c", "t1", "t2"]  # t2, ready from the start, waited for the two slots c held
+
+
+def test_a_job_whose_prerequisite_runs_again_runs_again(tmp_path):
+    """A fresh clone holds committed evaluations but no trained policies: retraining must re-evaluate, not keep
+    the committed numbers."""
+    jobs = fake_jobs(tmp_path)
+    for name in ("c", "d"):  # outputs committed, their prerequisites' not
+        (tmp_path / f"{name}.done").touch()
+    timing = run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path), log=lambda *a: None)
+    assert sorted(order(tmp_path)) == ["a", "b", "c", "d"] and timing["skipped"] == []
+
+
+def test_a_sweep_of_policies_since_retrained_is_left_out_of_the_report(tmp_path):
+    from phaforce_bench.runner.report import sweep_tables
+
+    def record(path, sha, successes):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"run": {"method": "dp", "profile": "quick", "task": "charger",
+                                            "checkpoint_sha256": sha},
+                                    "results": {"task": "charger", "trials": 20, "successes": successes,
+                                                "metrics": {}}}))
+
+    record(tmp_path / "eval" / "eval_dp_charger.summary.json", "new", 8)
+    record(tmp_path / "sweeps" / "socket_offset=0.003" / "eval_dp_charger.summary.json", "new", 6)
+    record(tmp_path / "sweeps" / "socket_offset=0.006" / "eval_dp_charger.summary.json", "old", 3)
+    (param, table), = sweep_tables(tmp_path, resolve_profile("quick"))
+    assert param == "socket_offset" and table.header == ["Method", "socket_offset=0.003"]  # the old policy's point out

@@ -81,12 +81,19 @@ def update_run_record(out, profile, command, timing, session=None):
     return record
 
 
+def _checkpoint_sha(summary_file):
+    return json.loads(Path(summary_file).read_text()).get("run", {}).get("checkpoint_sha256")
+
+
 def sweep_tables(out, profile):
-    """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/."""
+    """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/, from the sweep records of
+    policies that out/eval evaluated (the same checkpoint file): a sweep of policies since retrained, e.g. one
+    committed beside a fresh clone's new training, is left out rather than mixed in."""
+    current = {_checkpoint_sha(f) for f in Path(out, "eval").glob("eval_*.summary.json")}
     points = {}  # param -> value -> summaries
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
-        files = sorted(folder.glob("eval_*.summary.json"))
+        files = [f for f in sorted(folder.glob("eval_*.summary.json")) if _checkpoint_sha(f) in current]
         if files:
             points.setdefault(param, {})[float(value)] = load_summaries(files)
     tables = []

@@ -2,7 +2,7 @@
 
 One thread per job: two processes that each spin two OpenMP threads on two cores slow each other by tens of
 times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
-would find its work done); a failed job is reported with its log and the jobs that need it are skipped, the rest
+would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs that need it are skipped, the rest
 go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
 Killing the runner terminates its jobs; their commands write whole files only (write, then rename), so the
 rerun continues from what they left.
@@ -74,7 +74,12 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
         unknown = [n for n in job.needs if n not in names]
         if unknown:
             raise ValueError(f"job {job.name!r} needs {unknown}, which the plan does not hold")
-    skipped = {j.name for j in jobs if j.done.exists()}
+    # Up to date: its output exists and so do those of everything it needs (make's rule: a job whose prerequisite
+    # runs again, e.g. a training of a fresh clone beside committed evaluations, runs again too).
+    skipped = set()
+    for job in jobs:  # dependency order: a job's needs come before it
+        if job.done.exists() and all(n in skipped for n in job.needs):
+            skipped.add(job.name)
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
