@@ -72,7 +72,7 @@ def update_run_record(out, profile, command, timing, session=None):
                   machine=machine_description(), seeds={"demonstrations": f"{profile.demo_seed} + i",
                                                         "trials": f"{profile.eval_seed} + i"})
     record["sessions"].append({"session": session, "date": datetime.date.today().isoformat(),
-                               "code_version": code_version(),
+                               "code_version": code_version(), "machine": machine_description(),
                                "wall_s": round(timing["wall_s"], 1), "jobs_run": len(timing["finished"]),
                                "jobs_skipped": len(timing["skipped"]), "failed": timing["failed"],
                                "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()}})
