@@ -308,8 +308,9 @@ def build_parser():
 
     p = sub.add_parser("run", help="the study in one command: collect -> train -> evaluate -> the paper's tables "
                                    "(resumable: rerun the same command to continue)")
-    p.add_argument("--profile", default="quick", help="quick (the first run, ~20 min), cpu (the whole study in "
-                                                      "state mode) or paper (image observations, for a GPU)")
+    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce, ~13 min on "
+                                                      "2 cores), cpu (the whole study in state mode, hours) or paper "
+                                                      "(image observations, for a GPU)")
     p.add_argument("--tasks", nargs="+", help="only these tasks")
     p.add_argument("--methods", nargs="+", help="only these methods (ablation variants run on their own tasks)")
     p.add_argument("--trials", type=count, help="evaluation trials per method and task (default: the profile's)")
