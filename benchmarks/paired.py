@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 from phaforce_bench.stats import mcnemar_exact
+from phaforce_bench.tables import RecordError, paired_counts
 
 
 def outcomes(results, method, task):
@@ -37,10 +38,10 @@ def main(argv=None):
         a, b = outcomes(args.results, args.a, task), outcomes(args.results, args.b, task)
         if a is None or b is None:
             continue
-        if sorted(a) != sorted(b):
-            raise SystemExit(f"{task}: {args.a} and {args.b} were evaluated on different seeds: not a paired comparison")
-        only_a = sum(a[s] and not b[s] for s in a)
-        only_b = sum(b[s] and not a[s] for s in a)
+        try:
+            only_a, only_b = paired_counts(a, b, f"{args.a} and {args.b} on {task}")
+        except RecordError as e:
+            raise SystemExit(str(e)) from None
         rows.append(f"| {task} | {sum(a.values())}/{len(a)} | {sum(b.values())}/{len(b)} | {only_a} | {only_b} "
                     f"| {mcnemar_exact(only_a, only_b):.3f} |")
     if rows:  # nothing printed where no task has both methods' records

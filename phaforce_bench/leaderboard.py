@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from phaforce_bench.tables import MISSING, TASKS, RecordError, Table, method_label, summary_files
+from phaforce_bench.version import recorded_version
 
 WIPING_TASKS = ("wipe-id", "wipe-ood")
 
@@ -34,9 +35,9 @@ def _check_versions(records):
         seen = {}
         for path, run, _ in records:
             what = run["task"] if key == "task_version" else "executor"
-            version = run.get(key, "1")
+            version = recorded_version(run, key)
             first = seen.setdefault(what, (version, path))
-            if str(first[0]) != str(version):
+            if first[0] != version:
                 raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
                                   f"{version} in {path}; results of different versions do not compare")
 

@@ -141,6 +141,13 @@ def _ordered(methods, wanted):
     return list(wanted) + sorted(others)
 
 
+def all_rows(methods):
+    """Rows of the tables that list every evaluated method (failure modes, paired comparisons, the SR bars): the
+    paper's main rows, any other method, then PhaForce's variants among `methods`."""
+    main = _ordered(methods, MAIN_METHODS)
+    return main + [m for m in ABLATION_METHODS if m in methods and m not in main]
+
+
 def main_table(summaries, profile=None, methods=None, name="main", what="Success rate (%) per task"):
     """The paper's Table "main": success rate (%) per task and the average (over the five tasks, "-" if one is
     missing), with the Wilson interval in brackets. With methods=ABLATION_METHODS and another name: the same
@@ -240,8 +247,7 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
     table = Table("failure_modes", "Failed trials by failure mode, classified from each trial's trajectory.",
                   ["Method"] + [f"{TASK_LABELS.get(t, t)}: {m.replace('_', ' ')}" for t, m in columns],
                   csv_columns=["method"] + [f"{t}_{m}" for t, m in columns])
-    main = _ordered(by_method, MAIN_METHODS)
-    for method in main + [m for m in ABLATION_METHODS if m in by_method and m not in main]:
+    for method in all_rows(by_method):
         by_task, values, row = by_method.get(method, {}), {"method": method}, [method_label(method)]
         for t, m in columns:
             count = by_task.get(t, {}).get("failure_modes", {}).get(m)
@@ -249,6 +255,15 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
             row.append(MISSING if count is None else str(count))
         table.add(row, values)
     return table
+
+
+def paired_counts(a, b, names):
+    """(trials only A solved, trials only B solved) of two {seed: success} evaluations on the same seeds; `names`
+    (e.g. "phaforce and dp on usb") says which in the error for evaluations on different seeds."""
+    if sorted(a) != sorted(b):
+        raise RecordError(f"{names} were evaluated on different seeds ({len(a)} and {len(b)} trials): not a paired "
+                          f"comparison")
+    return sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a)
 
 
 def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
@@ -262,8 +277,7 @@ def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
                   f"{method_label(reference)} solved : only the other solved, and McNemar's exact p (two-sided).",
                   ["Method"] + [TASK_LABELS.get(t, t) for t in tasks],
                   csv_columns=["method"] + [f"{t}_{k}" for t in tasks for k in ("only_reference", "only_method", "p")])
-    main = _ordered(by_method, MAIN_METHODS)
-    for method in main + [m for m in ABLATION_METHODS if m in by_method and m not in main]:
+    for method in all_rows(by_method):
         if method == reference:
             continue
         row, values = [method_label(method)], {"method": method}
@@ -272,11 +286,7 @@ def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
             if a is None or b is None:
                 row.append(MISSING)
                 continue
-            if sorted(a) != sorted(b):
-                raise RecordError(f"{reference} and {method} on {t} were evaluated on different seeds "
-                                  f"({len(a)} and {len(b)} trials): not a paired comparison")
-            only_a = sum(a[s] and not b[s] for s in a)
-            only_b = sum(b[s] and not a[s] for s in a)
+            only_a, only_b = paired_counts(a, b, f"{reference} and {method} on {t}")
             p = mcnemar_exact(only_a, only_b)
             row.append(f"{only_a}:{only_b} (p {p:.2g})")
             values.update({f"{t}_only_reference": only_a, f"{t}_only_method": only_b, f"{t}_p": p})

@@ -1,4 +1,5 @@
-"""The code version every record carries: `git describe` of the checkout, else the package version."""
+"""The code version every record carries: `git describe` of the checkout, else the package version; and how a
+record's task and executor versions are read."""
 
 import functools
 import subprocess
@@ -19,3 +20,9 @@ def code_version():
     except (OSError, subprocess.SubprocessError):
         commit = ""
     return f"{__version__}+{commit}" if commit else __version__
+
+
+def recorded_version(run, key):
+    """A run record's `key` ("task_version" or "executor_version") as a string; "1" in records written before the
+    field existed."""
+    return str(run.get(key, "1"))

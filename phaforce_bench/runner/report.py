@@ -20,9 +20,9 @@ from pathlib import Path
 from phaforce_bench.io import atomic_write_json, atomic_write_text
 from phaforce_bench.machine import machine_description
 from phaforce_bench.plots import plot_force_histograms, plot_success_rates, plot_sweep
-from phaforce_bench.tables import (ABLATION_METHODS, MAIN_METHODS, RecordError, all_tables, load_outcomes,
-                                   load_summaries, main_table, sweep_table, to_markdown, write_tables)
-from phaforce_bench.version import code_version
+from phaforce_bench.tables import (RecordError, all_rows, all_tables, load_outcomes, load_summaries, main_table,
+                                   sweep_table, to_markdown, write_tables)
+from phaforce_bench.version import code_version, recorded_version
 
 
 # What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
@@ -53,12 +53,13 @@ def check_results_folder(out, profile):
             run = json.loads(summary.read_text())["run"]
         except (OSError, json.JSONDecodeError, KeyError) as e:
             raise ValueError(f"{summary}: not a readable eval summary ({e}); delete it to evaluate again") from None
-        now = {"task_version": get_task(run["task"]).version, "executor_version": EXECUTOR_VERSION}
-        was = {"task_version": run.get("task_version"), "executor_version": run.get("executor_version", 1)}
-        for key in now:
-            if str(was[key]) != str(now[key]):
-                raise ValueError(f"{summary}: evaluated with {key} {was[key]}, this code has {now[key]}: its trials "
-                                 f"are not comparable with new ones; move {out} aside or use another --out")
+        if "task_version" not in run:  # before records carried it: nothing says which task it evaluated
+            raise ValueError(f"{summary}: no task_version in its run record: its trials are not comparable with new "
+                             f"ones; move {out} aside or use another --out")
+        for key, now in (("task_version", get_task(run["task"]).version), ("executor_version", EXECUTOR_VERSION)):
+            if recorded_version(run, key) != str(now):
+                raise ValueError(f"{summary}: evaluated with {key} {recorded_version(run, key)}, this code has {now}: "
+                                 f"its trials are not comparable with new ones; move {out} aside or use another --out")
 
 
 def update_run_record(out, profile, command, timing, session=None):
@@ -103,14 +104,6 @@ def sweep_tables(out, profile):
     return tables
 
 
-def _plotted(summaries, profile):
-    """The run's evaluated methods for the SR bars: the paper's main rows, any other, then PhaForce's variants."""
-    evaluated = {m for m, p in summaries if p == profile.policy_profile}
-    others = sorted(evaluated - set(MAIN_METHODS) - set(ABLATION_METHODS))
-    return [m for m in MAIN_METHODS if m in evaluated] + others + \
-        [m for m in ABLATION_METHODS if m in evaluated and m not in MAIN_METHODS]
-
-
 def copy_configs(out):
     """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs beside the tables."""
     for config in sorted(Path(out).glob("runs/*/config.json")):
@@ -131,7 +124,9 @@ def write_report(out, profile):
         raise ValueError(f"{out}: {e}") from None
     write_tables(ours + paper, out / "tables")
     (out / "plots").mkdir(exist_ok=True)
-    plot_success_rates(main_table(summaries, profile.policy_profile, methods=_plotted(summaries, profile)),
+    evaluated = {m for m, p in summaries if p == profile.policy_profile}  # the SR bars: every method evaluated
+    plot_success_rates(main_table(summaries, profile.policy_profile,
+                                  methods=[m for m in all_rows(evaluated) if m in evaluated]),
                        out / "plots" / "success_rates.png")
     for task in ("wipe-id", "wipe-ood"):
         by_method = {m: tasks[task] for (m, p), tasks in summaries.items() if task in tasks and p == profile.policy_profile}

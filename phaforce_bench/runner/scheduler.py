@@ -2,8 +2,8 @@
 
 One thread per job: two processes that each spin two OpenMP threads on two cores slow each other by tens of
 times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
-would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs that need it are skipped, the rest
-go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
+would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs
+that need it are skipped, the rest go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
 Killing the runner terminates its jobs; their commands write whole files only (write, then rename), so the
 rerun continues from what they left.
 """
