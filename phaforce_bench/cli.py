@@ -147,7 +147,7 @@ def _cmd_plot(args):
 def _cmd_run(args):
     from phaforce_bench.io import check_writable
     from phaforce_bench.runner.plan import evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs
-    from phaforce_bench.runner.report import check_results_folder, update_run_record, write_report
+    from phaforce_bench.runner.report import check_results_folder, recorded_durations, update_run_record, write_report
     from phaforce_bench.runner.scheduler import run_jobs
 
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
@@ -163,6 +163,7 @@ def _cmd_run(args):
           f"a time; writing {out}")
     command = "phaforce-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     session = datetime.datetime.now().isoformat(timespec="seconds")
+    history = recorded_durations(out)  # before this session's record joins it: the ETA's durations
 
     def record_so_far(timing):  # after every job: a killed run still reports the wall time it spent
         update_run_record(out, profile, command, timing, session)
@@ -171,7 +172,7 @@ def _cmd_run(args):
     # files only, and the same command continues the run.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far)
+        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far, history=history)
     finally:
         signal.signal(signal.SIGTERM, previous)
     record = update_run_record(out, profile, command, timing, session)

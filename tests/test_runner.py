@@ -91,6 +91,27 @@ def test_a_killed_run_continues_where_it_stopped(tmp_path):
     assert set(timing["skipped"]) == set(first)
 
 
+def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_machine(tmp_path):
+    from phaforce_bench.runner.report import recorded_durations
+    from phaforce_bench.runner.scheduler import FIRST_GUESS_S, Progress
+
+    def job(kind, method, task):
+        return Job(kind, f"{kind} {method} on {task}", [], done=tmp_path / task, method=method, task=task)
+    jobs = [job("train", "dp", "usb"), job("train", "phaforce", "usb"), job("train", "phaforce", "drawer"),
+            job("eval", "dp", "usb")]
+    (tmp_path / "run.json").write_text(json.dumps({"sessions": [  # an earlier session of the run, as run.json has it
+        {"job_wall_s": {"train dp on usb": 1000.0, "train phaforce on usb": 2000.0, "eval dp on usb": 9.0},
+         "failed": {"eval dp on usb": "exit status 1"}}]}))
+    history = recorded_durations(tmp_path)
+    assert history == {"train dp on usb": 1000.0, "train phaforce on usb": 2000.0}  # a failed job's time is not one
+    progress = Progress(jobs, workers=2, log=lambda *a: None, history=history)
+    assert progress.estimate(jobs[2]) == 2000.0  # PhaForce on another task: PhaForce's time, not DP's
+    assert progress.estimate(job("train", "rdp", "usb")) == 1500.0  # no RDP timed yet: any training's mean
+    assert progress.estimate(jobs[3]) == FIRST_GUESS_S["eval"]  # nothing of the kind timed
+    assert progress.eta([jobs[2], jobs[3]], [], now=0.0) == (2000.0 + FIRST_GUESS_S["eval"]) / 2
+    assert recorded_durations(tmp_path / "none") == {}
+
+
 def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
     with pytest.raises(ValueError, match="needs \\['x'\\]"):
         run_jobs([Job("eval", "e", ["e"], done=Path(tmp_path / "e"), needs=("x",))], tmp_path)

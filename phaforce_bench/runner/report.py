@@ -62,6 +62,16 @@ def check_results_folder(out, profile):
                                  f"its trials are not comparable with new ones; move {out} aside or use another --out")
 
 
+def recorded_durations(out):
+    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none)."""
+    path = Path(out) / "run.json"
+    if not path.exists():
+        return {}
+    sessions = json.loads(path.read_text()).get("sessions", [])
+    return {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
+            if name not in session.get("failed", {})}
+
+
 def update_run_record(out, profile, command, timing, session=None):
     """Fold this session's timing into out/run.json (a run may take several sessions: each is kept; a record
     written again by the same session, named by `session`, replaces its entry)."""

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 POLL_S = 0.5
-# Rough durations (s) of a job of each kind before any has been timed in this run, for the first ETA.
+# Rough durations (s) of a job of each kind before any of its kind has been timed on this machine, for the first ETA.
 FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0}
 
 
@@ -42,30 +42,42 @@ def _fmt(seconds):
 
 
 class Progress:
-    """Stage, job and an ETA from the durations seen so far (per kind; a first guess until one is timed)."""
+    """Stage, job and an ETA. A job's estimate is the mean duration of the finished jobs of its kind and method
+    (a PhaForce training takes twice a DP one), else of its kind, else a first guess; `history` (job name ->
+    seconds, the jobs an earlier session of the same run finished: run.json) counts as finished, so a resumed
+    run's first ETA comes from this machine's durations."""
 
-    def __init__(self, jobs, workers, log):
-        self.total, self.workers, self.log = len(jobs), workers, log
-        self.seen = {}  # kind -> [durations]
+    def __init__(self, jobs, workers, log, history=None):
+        self.workers, self.log = workers, log
+        self.seen = {}  # (kind, method) -> [durations]
+        by_name = {j.name: j for j in jobs}
+        for name, seconds in (history or {}).items():
+            if name in by_name:
+                self.add(by_name[name], seconds)
 
-    def estimate(self, kind):
-        times = self.seen.get(kind)
-        return sum(times) / len(times) if times else FIRST_GUESS_S.get(kind, 60.0)
+    def add(self, job, seconds):
+        self.seen.setdefault((job.kind, job.method), []).append(seconds)
+
+    def estimate(self, job):
+        times = self.seen.get((job.kind, job.method)) or [t for (kind, _), ts in self.seen.items() if kind == job.kind
+                                                          for t in ts]
+        return sum(times) / len(times) if times else FIRST_GUESS_S.get(job.kind, 60.0)
 
     def eta(self, pending, running, now):
-        left = sum(self.estimate(j.kind) for j in pending)
-        left += sum(max(self.estimate(j.kind) - (now - start), 0.0) for j, start in running)
+        left = sum(self.estimate(j) for j in pending)
+        left += sum(max(self.estimate(j) - (now - start), 0.0) for j, start in running)
         return left / max(1, min(self.workers, len(pending) + len(running)))
 
-    def event(self, what, job, done, pending, running, now):
-        self.log(f"[{job.kind}] {job.name}: {what} ({done}/{self.total} jobs done, {len(running)} running; "
+    def event(self, what, job, done, total, pending, running, now):
+        self.log(f"[{job.kind}] {job.name}: {what} ({done}/{total} jobs done, {len(running)} running; "
                  f"ETA {_fmt(self.eta(pending, running, now))})")
 
 
-def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
+def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, history=None):
     """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
-    on_change(that dict so far) after each job ends, so a record of the run survives a kill."""
+    on_change(that dict so far) after each job ends, so a record of the run survives a kill; history (job name ->
+    s, timed by earlier sessions) informs the ETA."""
     launch = launch or (lambda job, logfile: subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT,
                                                               env=job_env()))
     started_at = time.monotonic()
@@ -83,7 +95,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
-    progress = Progress(pending, workers, log)
+    progress = Progress(jobs, workers, log, history)
 
     def so_far():
         return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),
@@ -107,7 +119,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
                     path.parent.mkdir(parents=True, exist_ok=True)
                     logfile = path.open("a")
                     running[job.name] = (job, launch(job, logfile), now, logfile)
-                    progress.event("started", job, len(finished) - len(skipped), pending,
+                    progress.event("started", job, len(finished) - len(skipped), len(jobs) - len(skipped), pending,
                                    [(j, s) for j, _, s, _ in running.values()], now)
             for name, (job, proc, start, logfile) in list(running.items()):
                 code = proc.poll()
@@ -120,12 +132,12 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None):
                     job.done.parent.mkdir(parents=True, exist_ok=True)
                     job.done.touch()
                     finished.add(name)
-                    progress.seen.setdefault(job.kind, []).append(durations[name])
+                    progress.add(job, durations[name])
                     what = f"done in {_fmt(durations[name])}"
                 else:
                     failed[name] = f"exit status {code}; see {_log_path(out, job)}"
                     what = f"FAILED ({failed[name]})"
-                progress.event(what, job, len(finished) - len(skipped), pending,
+                progress.event(what, job, len(finished) - len(skipped), len(jobs) - len(skipped), pending,
                                [(j, s) for j, _, s, _ in running.values()], time.monotonic())
                 if on_change:
                     on_change(so_far())
