@@ -146,7 +146,8 @@ def _cmd_plot(args):
 
 def _cmd_run(args):
     from phaforce_bench.io import check_writable
-    from phaforce_bench.runner.plan import evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs
+    from phaforce_bench.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs,
+                                            video_jobs)
     from phaforce_bench.runner.report import check_results_folder, recorded_durations, update_run_record, write_report
     from phaforce_bench.runner.scheduler import run_jobs
 
@@ -157,6 +158,8 @@ def _cmd_run(args):
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
         jobs += sweep_jobs(profile, out, *parse_sweep(text))
+    if args.video:
+        jobs += video_jobs(profile, out)
     pairs = evaluations(profile)
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
@@ -320,6 +323,9 @@ def build_parser():
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
                         "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
+    p.add_argument("--video", action="store_true",
+                   help="also render each evaluation's first trial to <out>/videos/<method>_<task>.mp4 (the three "
+                        "cameras, the labelled and believed phase, F_n)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("tables", help="the paper's tables from evaluation records (Markdown, CSV, LaTeX), and the "

@@ -8,6 +8,7 @@ phase the policy believed (PhaForce's argmax p_t, where it has one) and F_n = -F
 convention: pressing reads F_z < 0), red above the 25 N over-pressure line.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -55,10 +56,13 @@ def write_video(path, frames, fps):
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")  # the suffix tells imageio the format
     try:
         if path.suffix == ".gif":
-            imageio.mimsave(path, list(frames), duration=1000.0 / fps)  # ms per frame (pillow's GIF writer)
+            imageio.mimsave(partial, list(frames), duration=1000.0 / fps)  # ms per frame (pillow's GIF writer)
         else:
-            imageio.mimsave(path, list(frames), fps=fps, macro_block_size=1)
+            imageio.mimsave(partial, list(frames), fps=fps, macro_block_size=1)
+        os.replace(partial, path)  # write, then rename: a kill mid-encoding leaves no truncated video
     except (ValueError, ImportError, RuntimeError) as e:
+        partial.unlink(missing_ok=True)
         raise ValueError(f"cannot write video {path}: {e} (a .gif needs no extra codec)") from None

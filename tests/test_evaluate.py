@@ -94,3 +94,33 @@ def test_eval_video_of_the_first_trial(tmp_path):
 
     frames = imageio.mimread(tmp_path / "first.gif")
     assert len(frames) == SPEC.horizon and frames[0].shape[1] == 3 * 32
+
+
+class PressPolicy(HoverPolicy):
+    """Descends from the start pose into the table, so the wrench and the contact carry real numbers."""
+
+    def plan(self, obs_seq):
+        chunk = super().plan(obs_seq)
+        chunk[:, 2] -= 0.01 * np.arange(1, 17)
+        return chunk
+
+
+def test_rendering_the_cameras_changes_nothing_in_the_episode():
+    """run --video renders each evaluation's first trial again: the video shows the trial the records count."""
+    from phaforce_bench.constants import DEFAULT_CAMERAS
+    from phaforce_bench.executor import run_episode
+
+    episodes = []
+    for cameras in ({}, {"camera_names": DEFAULT_CAMERAS, "camera_size": 32}):
+        env = SPEC.make_env("state", **cameras)
+        try:
+            episodes.append(run_episode(env, SPEC, PressPolicy(), seed=5, record_images=bool(cameras))[0])
+        finally:
+            env.close()
+    plain, rendered = episodes
+    assert rendered.images and not plain.images
+    assert np.abs(plain.signals["wrench"][:, 2]).max() > 1.0  # it pressed
+    assert set(plain.signals) == set(rendered.signals)
+    for key in plain.signals:
+        np.testing.assert_array_equal(plain.signals[key], rendered.signals[key], err_msg=key)
+    assert (plain.success, plain.length) == (rendered.success, rendered.length)

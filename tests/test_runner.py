@@ -112,6 +112,21 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
     assert recorded_durations(tmp_path / "none") == {}
 
 
+def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(tmp_path):
+    from phaforce_bench.runner.plan import video_jobs
+
+    profile = resolve_profile("cpu")
+    jobs = {j.name: j for j in video_jobs(profile, tmp_path)}
+    assert set(jobs) == {f"video {m} on {t}" for m, t in evaluations(profile)}
+    job = jobs["video phaforce on wipe-ood"]
+    argv = job.argv
+    assert job.needs == ("train phaforce on wipe-id",) and argv[argv.index("--trials") + 1] == "1"
+    assert argv[argv.index("--seed") + 1] == str(profile.eval_seed)  # the first trial of the evaluation
+    assert argv[argv.index("--video") + 1] == str(tmp_path / "videos" / "phaforce_wipe-ood.mp4")
+    assert argv[argv.index("--checkpoint") + 1] == str(tmp_path / "runs" / "phaforce_wipe-id" / "policy.pt")
+    assert jobs["video phaforce_wo_fast on usb"].needs == ("derive phaforce_wo_fast on usb",)
+
+
 def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
     with pytest.raises(ValueError, match="needs \\['x'\\]"):
         run_jobs([Job("eval", "e", ["e"], done=Path(tmp_path / "e"), needs=("x",))], tmp_path)

@@ -11,6 +11,7 @@ Results folder layout (out/):
     data/<task>.hdf5                       demonstrations (collect)
     runs/<method>_<demo task>/policy.pt    trained policies (train, or derive for a variant built from another run)
     eval/eval_<method>_<task>.jsonl        per-trial records, and .summary.json (eval)
+    videos/<method>_<task>.mp4             the first trial of each evaluation, rendered (run --video)
     tables/, plots/, logs/, run.json       written by the runner (phaforce_bench.runner.report)
 
 A job is keyed by what it computes (its command line: method, profile, task, seeds, counts) and, for training,
@@ -207,6 +208,23 @@ def sweep_jobs(profile, out, param, values):
                              *option],
                             done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,),
                             task=task, method=method))
+    return jobs
+
+
+def video_jobs(profile, out):
+    """One job per (method, task) evaluation of the run: its first trial again (the same seed, so the same
+    episode: rendering changes no physics), recorded as out/videos/<method>_<task>.mp4 from the three cameras with
+    the labelled and believed phase and F_n drawn under them; the trial's own record beside it."""
+    jobs = []
+    for method, task in evaluations(profile):
+        demo = get_task(task).demo_task
+        jsonl = Path(out) / "videos" / f"eval_{method}_{task}.jsonl"
+        jobs.append(Job("video", f"video {method} on {task}",
+                        ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"), "--task",
+                         task, "--trials", "1", "--seed", str(profile.eval_seed), "--out", str(jsonl), "--video",
+                         str(jsonl.with_name(f"{method}_{task}.mp4"))],
+                        done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")),
+                        needs=(_fit_job_name(method, demo),), task=task, method=method))
     return jobs
 
 

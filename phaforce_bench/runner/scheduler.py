@@ -16,7 +16,8 @@ from pathlib import Path
 
 POLL_S = 0.5
 # Rough durations (s) of a job of each kind before any of its kind has been timed on this machine, for the first ETA.
-FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0}
+FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0,
+                 "video": 120.0}
 
 
 def job_env():
