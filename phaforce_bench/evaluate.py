@@ -68,7 +68,11 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_ov
     }
     if env_overrides:
         record["env_overrides"] = dict(env_overrides)
-    record["run_id"] = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
+    # The run's identity (what an interrupted evaluation must share to be resumed) is everything but the code
+    # version: recorded, not keyed, as in the runner; a commit between two sessions would otherwise restart a
+    # half-done evaluation. Each trial line keeps the record, code version included, it was run under.
+    identity = {k: v for k, v in record.items() if k != "code_version"}
+    record["run_id"] = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:12]
     return record
 
 
@@ -112,7 +116,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     machine, and the run record) to <jsonl stem>.summary.json. checkpoint / meta: where the policy
     came from and its checkpoint's meta (profile, training task), for the record.
     resume: reuse the trials an interrupted evaluation of the same run (same run record: checkpoint,
-    config, code and executor) left in its progress file; each trial is seeded on its own, so the
+    config, task and executor; the code version may differ, each trial records its own) left in its progress file; each trial is seeded on its own, so the
     result equals an uninterrupted evaluation.
     env_overrides: environment parameters set on top of the task's (e.g. {"board_raise": 0.02}), recorded.
     """

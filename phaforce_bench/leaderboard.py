@@ -62,11 +62,13 @@ def leaderboard(folders):
         scores = [s for s in scores if s is not None]
         ranked.append((sum(rates) / len(rates), sum(scores) / len(scores) if scores else float("-inf"), method,
                        profile, config, row))
-    ranked.sort(key=lambda r: (-r[0], -r[1], r[2]))
+    # A row evaluated on more tasks ranks first: an average over one task (e.g. a quick run's charger) does not
+    # outrank a whole study's average over five harder ones.
+    ranked.sort(key=lambda r: (-len(r[5]["tasks"]), -r[0], -r[1], r[2]))
     present = {t for row in rows.values() for t in row["tasks"]}
     tasks = [t for t in TASKS if t in present] + sorted(present - set(TASKS))  # the paper's, then anyone's own
-    table = Table("leaderboard", "Methods ranked by the average success rate over their evaluated tasks (ties: mean "
-                  "wiping score); SR in % of the trials.",
+    table = Table("leaderboard", "Methods ranked by the number of tasks evaluated, then the average success rate over "
+                  "them (ties: mean wiping score); SR in % of the trials.",
                   ["#", "Method", "Profile", "Config", "Code", "Tasks"] + tasks + ["Avg SR", "Wiping score"],
                   csv_columns=["rank", "method", "profile", "config_hash", "code_versions", "tasks"]
                   + [f"{t}_sr" for t in tasks] + ["avg_sr", "wiping_score"])

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from phaforce_bench.evaluate import evaluate
 from phaforce_bench.policy import Policy, PolicyConfig
@@ -53,6 +54,18 @@ def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterru
     evaluate(HoverPolicy(), SPEC, trials=3, seed=7, jsonl=resumed, log=said.append, resume=True)
     assert resumed.read_text() == straight.read_text() and not partial.exists()
     assert said[0].startswith("resuming after 2 finished trials") and sum("trial" in s for s in said) == 1 + 1
+    # a commit between the two sessions: the code version is recorded, not part of the run's identity
+    import phaforce_bench.evaluate as evaluate_module
+
+    partial.write_text(lines[0] + "\n")
+    said = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(evaluate_module, "code_version", lambda: "0.1.0+0000000")
+        evaluate(HoverPolicy(), SPEC, trials=2, seed=7, jsonl=resumed, log=said.append, resume=True)
+    rows = [json.loads(x) for x in resumed.read_text().splitlines()]
+    assert said[0].startswith("resuming after 1 finished trials")
+    assert rows[0]["run"]["code_version"] != rows[1]["run"]["code_version"] == "0.1.0+0000000"  # each its own
+    assert rows[0]["run"]["run_id"] == rows[1]["run"]["run_id"]
     # the progress of another evaluation (other seeds) is not reused
     partial.write_text(lines[0] + "\n")
     said = []
@@ -124,3 +137,27 @@ def test_rendering_the_cameras_changes_nothing_in_the_episode():
     for key in plain.signals:
         np.testing.assert_array_equal(plain.signals[key], rendered.signals[key], err_msg=key)
     assert (plain.success, plain.length) == (rendered.success, rendered.length)
+
+
+def test_the_code_version_is_dirty_for_changed_code_not_for_results_or_docs(tmp_path):
+    import subprocess
+
+    from phaforce_bench.version import describe_checkout
+
+    def git(*args):
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True,
+                       capture_output=True)
+    assert describe_checkout(tmp_path) is None  # not a checkout
+    for name in ("pkg/code.py", "results/cpu/run.json", "README.md"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("0\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-qm", "c")
+    commit = describe_checkout(tmp_path / "pkg")
+    assert commit and not commit.endswith("-dirty")
+    (tmp_path / "results" / "cpu" / "run.json").write_text("1\n")  # a run writing its record into the checkout
+    (tmp_path / "README.md").write_text("1\n")
+    assert describe_checkout(tmp_path / "pkg") == commit
+    (tmp_path / "pkg" / "code.py").write_text("1\n")
+    assert describe_checkout(tmp_path / "pkg") == commit + "-dirty"

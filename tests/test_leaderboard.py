@@ -24,7 +24,7 @@ def record(folder, method, task, successes, trials=20, score=None, **run):
     (folder / f"eval_{method}_{task}.summary.json").write_text(json.dumps({"run": run, "results": results}))
 
 
-def test_folders_merge_into_one_table_ranked_by_average_success_then_wiping_score(tmp_path):
+def test_folders_merge_into_one_table_ranked_by_tasks_covered_then_average_success_then_wiping_score(tmp_path):
     record(tmp_path / "a" / "eval", "dp", "usb", 10)
     record(tmp_path / "a" / "eval", "dp", "wipe-id", 10, score=0.3)
     record(tmp_path / "b", "phaforce", "usb", 16)
@@ -32,8 +32,9 @@ def test_folders_merge_into_one_table_ranked_by_average_success_then_wiping_scor
     record(tmp_path / "b", "rdp", "usb", 20)
     table = leaderboard([tmp_path / "a", tmp_path / "b"])
     ranked = [(row["markdown"][0], row["markdown"][1], row["markdown"][-2]) for row in table.cells]
-    assert ranked == [("1", "RDP", "100.0"), ("2", "PhaForce", "50.0"), ("3", "DP", "50.0")]
-    assert table.values[1]["wiping_score"] == 0.5 and table.values[0]["tasks"] == 1
+    # rdp's 100 % over one task ranks below the averages over two
+    assert ranked == [("1", "PhaForce", "50.0"), ("2", "DP", "50.0"), ("3", "RDP", "100.0")]
+    assert table.values[0]["wiping_score"] == 0.5 and table.values[2]["tasks"] == 1
 
 
 def test_records_of_different_task_or_executor_versions_are_not_merged(tmp_path):
