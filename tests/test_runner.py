@@ -151,10 +151,10 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
         sweep_jobs(profile, tmp_path, "friction", (1.0,))
 
 
-@pytest.mark.slow
 def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tmp_path):
     """The real pipeline (collect -> train -> derive -> eval, subprocesses) at toy size, straight and killed-then-
-    rerun: the same records and tables. ~2-3 min on 2 cores."""
+    rerun: the same records and tables. In the default suite (the runner's central promise): ~2.3 min on 2 cores
+    beside two training jobs."""
     import json
 
     from phaforce_bench.runner.plan import RunProfile
