@@ -149,11 +149,10 @@ def _cmd_run(args):
     from phaforce_bench.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs,
                                             video_jobs)
     from phaforce_bench.runner.report import check_results_folder, recorded_durations, update_run_record, write_report
-    from phaforce_bench.runner.scheduler import run_jobs
+    from phaforce_bench.runner.scheduler import plan_text, run_jobs
 
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
     out = Path(args.out or f"results/{profile.name}")
-    check_writable(out / "run.json", "--out")
     check_results_folder(out, profile)
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
@@ -161,6 +160,10 @@ def _cmd_run(args):
     if args.video:
         jobs += video_jobs(profile, out)
     pairs = evaluations(profile)
+    if args.dry_run:
+        print(plan_text(jobs, recorded_durations(out), profile.workers))
+        return
+    check_writable(out / "run.json", "--out")
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
           f"a time; writing {out}")
@@ -323,6 +326,8 @@ def build_parser():
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
                         "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the jobs, which are done and which would run with their estimates, and run nothing")
     p.add_argument("--video", action="store_true",
                    help="also render each evaluation's first trial to <out>/videos/<method>_<task>.mp4 (the three "
                         "cameras, the labelled and believed phase, F_n)")

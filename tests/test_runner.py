@@ -127,6 +127,29 @@ def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(t
     assert jobs["video phaforce_wo_fast on usb"].needs == ("derive phaforce_wo_fast on usb",)
 
 
+def test_a_dry_run_says_what_is_done_and_what_would_run_and_runs_nothing(tmp_path):
+    from phaforce_bench.runner.scheduler import plan_text
+
+    jobs = fake_jobs(tmp_path)  # a -> b -> d and a -> c
+    (tmp_path / "a.done").touch()
+    (tmp_path / "d.done").touch()  # done, but b, which it needs, would run: d runs again (make's rule)
+    text = plan_text(jobs, history={"a": 600.0}, workers=1)
+    lines = text.splitlines()
+    assert lines[0] == "done    a" and lines[1].startswith("to run  b  (~0:10:00)")  # a's time: the same kind
+    assert lines[3].startswith("to run  d") and lines[-1] == "1 of 4 jobs done, 3 to run: ETA 0:30:00 at 1 at a time"
+    assert not (tmp_path / "order.txt").exists() and not (tmp_path / "logs").exists()
+
+
+def test_run_dry_run_prints_the_plan_of_the_profile_and_writes_nothing(tmp_path, capsys):
+    from phaforce_bench.cli import main
+
+    out = tmp_path / "quick"
+    assert main(["run", "--profile", "quick", "--out", str(out), "--dry-run", "--video"]) == 0  # 8 jobs + 3 videos
+    printed = capsys.readouterr().out
+    assert "to run  collect charger" in printed and "to run  video phaforce_wo_fast on charger" in printed
+    assert printed.strip().splitlines()[-1].startswith("0 of 11 jobs done, 11 to run: ETA") and not out.exists()
+
+
 def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
     with pytest.raises(ValueError, match="needs \\['x'\\]"):
         run_jobs([Job("eval", "e", ["e"], done=Path(tmp_path / "e"), needs=("x",))], tmp_path)

@@ -74,6 +74,30 @@ class Progress:
                  f"ETA {_fmt(self.eta(pending, running, now))})")
 
 
+def up_to_date(jobs):
+    """Names of the jobs a run skips: its output exists and so do those of everything it needs (make's rule: a job
+    whose prerequisite runs again, e.g. a training of a fresh clone beside committed evaluations, runs again too).
+    `jobs` in dependency order."""
+    skipped = set()
+    for job in jobs:
+        if job.done.exists() and all(n in skipped for n in job.needs):
+            skipped.add(job.name)
+    return skipped
+
+
+def plan_text(jobs, history=None, workers=2):
+    """What a run would do, without doing it: each job, whether it is done or would run and its estimate (the
+    ETA's), and the total."""
+    skipped = up_to_date(jobs)
+    progress = Progress(jobs, workers, log=None, history=history)
+    todo = [j for j in jobs if j.name not in skipped]
+    lines = [f"{'done' if j.name in skipped else 'to run':7s} {j.name}"
+             + ("" if j.name in skipped else f"  (~{_fmt(progress.estimate(j))})") for j in jobs]
+    lines.append(f"{len(skipped)} of {len(jobs)} jobs done, {len(todo)} to run: ETA "
+                 f"{_fmt(progress.eta(todo, [], 0.0))} at {workers} at a time")
+    return "\n".join(lines)
+
+
 def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, history=None):
     """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
@@ -87,12 +111,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, histo
         unknown = [n for n in job.needs if n not in names]
         if unknown:
             raise ValueError(f"job {job.name!r} needs {unknown}, which the plan does not hold")
-    # Up to date: its output exists and so do those of everything it needs (make's rule: a job whose prerequisite
-    # runs again, e.g. a training of a fresh clone beside committed evaluations, runs again too).
-    skipped = set()
-    for job in jobs:  # dependency order: a job's needs come before it
-        if job.done.exists() and all(n in skipped for n in job.needs):
-            skipped.add(job.name)
+    skipped = up_to_date(jobs)
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
