@@ -257,6 +257,32 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
     return table
 
 
+def seated_table(summaries, tasks=("charger", "usb"), profile=None):
+    """Plug-in trials seated at the end of the episode (the task's success, the tables' SR) and at any step
+    (`success_once`: what a stop-at-success evaluation such as robomimic's would count); the difference is the
+    trials seated and then lost (pushed back out, pulled out in a slip). "-" where a record predates the metric."""
+    by_method = _by_method(summaries, profile)
+    tasks = [t for t in tasks if any("success_once" in r.get(t, {}).get("metrics", {}) for r in by_method.values())]
+    table = Table("seated", "Plug-in: trials seated at the end (the success rate's count) and at any step of the "
+                  "episode; the difference was seated, then lost.",
+                  ["Method"] + [f"{TASK_LABELS.get(t, t)}: {c}" for t in tasks for c in ("end", "any step", "lost")],
+                  csv_columns=["method"] + [f"{t}_{c}" for t in tasks for c in ("end", "any_step", "lost", "trials")])
+    for method in all_rows(by_method):
+        values, row = {"method": method}, [method_label(method)]
+        for t in tasks:
+            results = by_method.get(method, {}).get(t)
+            once = results["metrics"].get("success_once") if results else None
+            if once is None:
+                row += [MISSING] * 3
+                continue
+            end, n = results["successes"], results["trials"]
+            any_step = round(once * n)
+            values.update({f"{t}_end": end, f"{t}_any_step": any_step, f"{t}_lost": any_step - end, f"{t}_trials": n})
+            row += [str(end), str(any_step), str(any_step - end)]
+        table.add(row, values)
+    return table
+
+
 def paired_counts(a, b, names):
     """(trials only A solved, trials only B solved) of two {seed: success} evaluations on the same seeds; `names`
     (e.g. "phaforce and dp on usb") says which in the error for evaluations on different seeds."""
@@ -432,14 +458,14 @@ def without_empty_rows(table):
 def all_tables(summaries, profile=None, outcomes=None):
     """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
     order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
-    task they were evaluated on, the failure modes and, with `outcomes` (load_outcomes), PhaForce's paired
+    task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step and, with `outcomes` (load_outcomes), PhaForce's paired
     comparisons."""
     variants = main_table(summaries, profile, methods=ABLATION_METHODS, name="variants",
                           what="PhaForce and its variants: success rate (%) per task")
     ours = [main_table(summaries, profile)]
     ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
                          ablation_table(summaries, profile), variants, failure_mode_table(summaries, profile=profile),
-                         paired_table(outcomes, profile) if outcomes else None)
+                         seated_table(summaries, profile=profile), paired_table(outcomes, profile) if outcomes else None)
              if t is not None and has_numbers(t)]
     ours = [without_empty_rows(t) for t in ours]
     paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]

@@ -10,7 +10,7 @@ import pytest
 from phaforce_bench import paper_results
 from phaforce_bench.stats import mcnemar_exact, wilson_interval
 from phaforce_bench.tables import (RecordError, ablation_table, all_tables, failure_mode_table, load_outcomes,
-                                   load_summaries, main_table, paired_table,
+                                   load_summaries, main_table, paired_table, seated_table,
                                    paper_ablation_table,
                                    paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
 
@@ -128,6 +128,21 @@ def test_the_failure_mode_table_counts_each_methods_failed_plug_in_trials_by_mod
     r = rows(table)
     assert r["PhaForce"] == ["1", "2", "4", "0"] and r["DP"] == ["-"] * 4
     assert sum(modes.values()) == 20 - 13  # (the fixture's counts add up to the failed trials)
+
+
+def test_the_seated_table_counts_trials_seated_at_the_end_and_at_any_step(tmp_path):
+    summary(tmp_path, "phaforce", "usb", 10, metrics={"success_once": 0.85})  # 17 of 20 seated at some step
+    summary(tmp_path, "dp", "usb", 12, metrics={"success_once": 0.6})
+    summary(tmp_path, "dp", "charger", 14, metrics={})  # evaluated before success_once was recorded
+    summary(tmp_path, "phaforce", "charger", 19, metrics={"success_once": 1.0})
+    table = seated_table(load_summaries(tmp_path.glob("*.summary.json")))
+    r = rows(table)
+    assert table.header[1:4] == ["Charger: end", "Charger: any step", "Charger: lost"]
+    assert seated_table(load_summaries([tmp_path / "eval_dp_usb.summary.json"])).header[1:] == [
+        "USB: end", "USB: any step", "USB: lost"]  # a task no record measured is no column
+    assert r["PhaForce"] == ["19", "20", "1", "10", "17", "7"] and r["DP"] == ["-"] * 3 + ["12", "12", "0"]
+    values = {v["method"]: v for v in table.values}
+    assert values["dp"]["usb_lost"] == 0 and values["phaforce"]["usb_any_step"] == 17
 
 
 def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_missing_folder(records, tmp_path, capsys):
