@@ -4,7 +4,7 @@
 usage: python benchmarks/trace_seated.py CHECKPOINT TASK [SEED ...]   (MUJOCO_GL=egl; TASK charger or usb)
 Prints, per seed, the first step seated (the task's success test true), whether it is seated at the horizon, and
 F_z over the steps after the first seating (median and minimum: pressing reads negative), against the
-demonstrations' own figures (the expert stops 12-19 steps after seating; its F_z there is never below -9 N on
+demonstrations' own figures (the expert stops 12-20 steps after seating; its F_z there is never below -9 N on
 charger). A stop-at-success evaluation would count every seated trial; the task's success counts the end state.
 """
 import sys
