@@ -161,3 +161,25 @@ def test_the_code_version_is_dirty_for_changed_code_not_for_results_or_docs(tmp_
     assert describe_checkout(tmp_path / "pkg") == commit
     (tmp_path / "pkg" / "code.py").write_text("1\n")
     assert describe_checkout(tmp_path / "pkg") == commit + "-dirty"
+
+
+class UnstableTablePress(tiny_task.TablePress):
+    """The tiny task whose state blows up at the fifth control step of every episode."""
+
+    def _post_action(self, action):
+        if self.timestep == 5:
+            self.sim.data.qvel[:] = np.nan
+        return super()._post_action(action)
+
+
+def test_an_unstable_trial_is_a_failure_with_its_reason_and_the_evaluation_goes_on(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning log (MUJOCO_LOG.TXT) to the cwd
+    spec = replace(SPEC, name="table-press-unstable-eval", env="tests.test_evaluate:UnstableTablePress")
+    summary = evaluate(HoverPolicy(), spec, trials=2, seed=7, jsonl=tmp_path / "u.jsonl", log=quiet)
+    rows = [json.loads(line) for line in (tmp_path / "u.jsonl").read_text().splitlines()]
+    assert [r["seed"] for r in rows] == [7, 8] and summary["trials"] == 2 and summary["successes"] == 0
+    for r in rows:
+        assert not r["success"] and r["termination_reason"].startswith("sim_instability") and r["length"] < 10
+        assert r["failure_reason"].startswith("sim_instability")
