@@ -82,10 +82,13 @@ def test_a_failed_job_skips_what_needs_it_and_the_rest_goes_on(tmp_path):
 
 def test_a_killed_run_continues_where_it_stopped(tmp_path):
     jobs = fake_jobs(tmp_path)
+    records = []
     with pytest.raises(KeyboardInterrupt):
-        run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path, stop_at="c"), log=lambda *a: None)
+        run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path, stop_at="c"), log=lambda *a: None,
+                 on_change=records.append)
     first = order(tmp_path)
     assert "c" not in first and "a" in first
+    assert records[-1]["finished"] == sorted(first) and records[-1]["wall_s"] > 0  # run.json gets the interruption
     timing = run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path), log=lambda *a: None)
     assert sorted(order(tmp_path)) == ["a", "b", "c", "d"]  # each job ran once over the two sessions
     assert set(timing["skipped"]) == set(first)

@@ -101,7 +101,7 @@ def plan_text(jobs, history=None, workers=2):
 def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, history=None):
     """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
-    on_change(that dict so far) after each job ends, so a record of the run survives a kill; history (job name ->
+    on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
     s, timed by earlier sessions) informs the ETA."""
     launch = launch or (lambda job, logfile: subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT,
                                                               env=job_env()))
@@ -163,9 +163,12 @@ def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, histo
                     on_change(so_far())
             if running:
                 time.sleep(POLL_S)
-    finally:
+    except BaseException:
         for job, proc, _, logfile in running.values():  # interrupted: stop the jobs; they left whole files only
             proc.terminate()
             proc.wait()
             logfile.close()
+        if on_change:  # the session's record keeps its wall time up to the interruption
+            on_change(so_far())
+        raise
     return so_far()
