@@ -9,6 +9,25 @@ import numpy as np
 from phaforce_bench.constants import CONTROL_FREQ
 
 
+def save_figure(fig, out, dpi):
+    """Write a matplotlib figure to `out` (format by its extension), creating its folder; written, then renamed, so a
+    kill mid-write leaves no truncated image. Closes the figure."""
+    import os
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")  # the suffix tells matplotlib the format
+    try:
+        fig.savefig(partial, dpi=dpi)
+        os.replace(partial, out)
+    finally:
+        partial.unlink(missing_ok=True)
+        plt.close(fig)
+
+
 def episode_traces(policy, spec, seed, executor_config=None, max_steps=None):
     """Run one episode and return its per-step traces: t (s), contact_prob (T,), phase_belief (T, K), fz (T,),
     phase (T,) ground truth, success, termination_reason."""
@@ -62,8 +81,7 @@ def plot_episode(traces, spec, out, title=""):
     outcome = "success" if traces["success"] else f"failure ({traces['termination_reason']})"
     fig.suptitle(f"{title} {outcome}".strip(), fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save_figure(fig, out, dpi=120)
 
 
 def plot_success_rates(table, out, title="Success rate per task (95 % Wilson interval)"):
@@ -95,8 +113,7 @@ def plot_success_rates(table, out, title="Success rate per task (95 % Wilson int
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, ncol=2, frameon=False)
     fig.tight_layout()
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    save_figure(fig, out, dpi=150)
 
 
 def plot_force_histograms(by_method, task, out, name="normal_force", limit=60.0):
@@ -128,8 +145,7 @@ def plot_force_histograms(by_method, task, out, name="normal_force", limit=60.0)
     ax.set_title(f"{TASK_LABELS.get(task, task)}: normal force", fontsize=9)
     ax.legend(fontsize=7, frameon=False)
     fig.tight_layout()
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    save_figure(fig, out, dpi=150)
 
 
 def plot_sweep(table, param, out):
@@ -159,5 +175,4 @@ def plot_sweep(table, param, out):
         axes[0, 1].set(xlabel=param, ylabel="mean F_n while wiping (N)")
     fig.suptitle(table.caption, fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    save_figure(fig, out, dpi=150)

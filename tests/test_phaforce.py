@@ -331,8 +331,9 @@ def test_the_force_figure_plots_one_episodes_contact_phase_and_force(recorded, t
     n = len(traces["t"])
     assert n == 24 and traces["phase_belief"].shape == (n, spec.num_phases) and traces["fz"].shape == (n,)
     assert np.allclose(traces["phase_belief"].sum(1), 1) and ((traces["contact_prob"] >= 0) & (traces["contact_prob"] <= 1)).all()
-    plot_episode(traces, spec, tmp_path / "fig.png")
-    assert (tmp_path / "fig.png").read_bytes()[:4] == b"\x89PNG"
+    plot_episode(traces, spec, tmp_path / "plots" / "fig.png")  # a folder not made yet (a run's first figure)
+    assert (tmp_path / "plots" / "fig.png").read_bytes()[:4] == b"\x89PNG"
+    assert [f.name for f in (tmp_path / "plots").iterdir()] == ["fig.png"]  # written, then renamed
 
 
 def test_the_force_figure_of_a_method_without_a_phase_predictor_is_refused():
