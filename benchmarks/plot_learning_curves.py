@@ -19,6 +19,7 @@ matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 
 from phaforce_bench.io import atomic_write_text  # noqa: E402
+from phaforce_bench.plots import save_figure  # noqa: E402
 from phaforce_bench.registry import get_task  # noqa: E402
 
 
@@ -107,10 +108,7 @@ def main():
         ax.legend(fontsize=8)
     fig.tight_layout()
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".partial" + out.suffix)
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(out)  # write, then rename: a killed run leaves the old figure
+    save_figure(fig, out, dpi=110)  # write, then rename: a killed run leaves the old figure
     record = {"success": curves, "val_loss": {t: sorted(v.items()) for t, v in series.items()},
               "width_seen_part1": compare}
     atomic_write_text(results / "learning" / f"curves_{args.method}.json", json.dumps(record, indent=2) + "\n")
