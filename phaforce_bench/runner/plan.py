@@ -144,12 +144,8 @@ def plan_jobs(profile, out):
         else:
             fit = add(Job("train", _fit_job_name(method, demo), _train_argv(method, demo, data, profile, run),
                           done=run / "done", needs=(collect,), task=demo, method=method))
-        jsonl = out / "eval" / f"eval_{method}_{task}.jsonl"
-        add(Job("eval", f"eval {method} on {task}", ["eval", "--checkpoint", str(run / "policy.pt"), "--task", task,
-                                                     "--trials", str(profile.trials), "--seed", str(profile.eval_seed),
-                                                     "--out", str(jsonl), "--resume"],
-                done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,), task=task,
-                method=method))
+        add(_eval_job("eval", f"eval {method} on {task}", out, method, task, profile.trials, profile.eval_seed,
+                      out / "eval" / f"eval_{method}_{task}.jsonl", "--resume"))
         if method in EPISODE_FIGURE_METHODS:  # the paper's contact / phase / F_z figure, on the first trial's seed
             add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(run / "policy.pt"), "--task", task,
                                                          "--seed", str(profile.eval_seed), "--out",
@@ -197,17 +193,12 @@ def sweep_jobs(profile, out, param, values):
     for method, task in evaluations(profile):
         if task not in tasks:
             continue
-        run = out / "runs" / f"{method}_{get_task(task).demo_task}"
-        fit = _fit_job_name(method, get_task(task).demo_task)
         for value in values:
-            jsonl = Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl"
             option = [EXECUTOR_SWEEPS[param], str(value)] if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
-            jobs.append(Job("eval", f"eval {method} on {task} at {param}={value:g}",
-                            ["eval", "--checkpoint", str(run / "policy.pt"), "--task", task, "--trials",
-                             str(profile.trials), "--seed", str(profile.eval_seed), "--out", str(jsonl), "--resume",
-                             *option],
-                            done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")), needs=(fit,),
-                            task=task, method=method))
+            jobs.append(_eval_job("eval", f"eval {method} on {task} at {param}={value:g}", out, method, task,
+                                  profile.trials, profile.eval_seed,
+                                  Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl",
+                                  "--resume", *option))
     return jobs
 
 
@@ -215,17 +206,22 @@ def video_jobs(profile, out):
     """One job per (method, task) evaluation of the run: its first trial again (the same seed, so the same
     episode: rendering changes no physics), recorded as out/videos/<method>_<task>.mp4 from the three cameras with
     the labelled and believed phase and F_n drawn under them; the trial's own record beside it."""
-    jobs = []
-    for method, task in evaluations(profile):
-        demo = get_task(task).demo_task
-        jsonl = Path(out) / "videos" / f"eval_{method}_{task}.jsonl"
-        jobs.append(Job("video", f"video {method} on {task}",
-                        ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"), "--task",
-                         task, "--trials", "1", "--seed", str(profile.eval_seed), "--out", str(jsonl), "--video",
-                         str(jsonl.with_name(f"{method}_{task}.mp4"))],
-                        done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")),
-                        needs=(_fit_job_name(method, demo),), task=task, method=method))
-    return jobs
+    videos = Path(out) / "videos"
+    return [_eval_job("video", f"video {method} on {task}", out, method, task, 1, profile.eval_seed,
+                      videos / f"eval_{method}_{task}.jsonl", "--video", str(videos / f"{method}_{task}.mp4"))
+            for method, task in evaluations(profile)]
+
+
+def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options):
+    """A `phaforce-bench eval` job of the run's policy for (method, task) into `jsonl`; done once its summary
+    exists; it waits for the job that makes the policy."""
+    demo = get_task(task).demo_task
+    jsonl = Path(jsonl)
+    return Job(kind, name, ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"),
+                            "--task", task, "--trials", str(trials), "--seed", str(seed), "--out", str(jsonl),
+                            *options],
+               done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")),
+               needs=(_fit_job_name(method, demo),), task=task, method=method)
 
 
 def _fit_job_name(method, demo_task):
