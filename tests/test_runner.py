@@ -185,17 +185,17 @@ def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tm
 
     from phaforce_bench.runner.plan import RunProfile
     from phaforce_bench.runner.report import write_report
-    from phaforce_bench.runner.scheduler import command
+    from phaforce_bench.runner.scheduler import launch
 
     profile = RunProfile("toy", "smoke", tasks=("usb",), methods=("dp",), ablations={"phaforce_wo_fast": ("usb",)},
                          demos=2, trials=2, workers=2)
 
     def real_or_killed(stop_kind):
-        def launch(job, logfile):
+        def launch_or_stop(job, logfile):
             if job.kind == stop_kind:
                 raise KeyboardInterrupt
-            return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT)
-        return launch
+            return launch(job, logfile)  # the runner's own launcher, its one-thread environment included (CI sets none)
+        return launch_or_stop
 
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     run_jobs(plan_jobs(profile, straight), straight, 2, log=lambda *a: None)

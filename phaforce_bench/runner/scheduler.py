@@ -33,6 +33,13 @@ def command(job):
     return [sys.executable] + (args if args[0] == "-m" else ["-m", "phaforce_bench.cli"] + args)
 
 
+def launch(job, logfile):
+    """Start `job` as a subprocess writing to `logfile`, with one torch thread (job_env): the runner's launcher, which
+    tests wrap. Its environment matters for reproducibility: a training with two threads sums in another order and
+    ends with other weights, so a run resumed with a different thread count would not match a straight one."""
+    return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT, env=job_env())
+
+
 def _log_path(out, job):
     return Path(out) / "logs" / (job.name.replace(" ", "_") + ".log")
 
@@ -98,13 +105,11 @@ def plan_text(jobs, history=None, workers=2):
     return "\n".join(lines)
 
 
-def run_jobs(jobs, out, workers=2, log=print, launch=None, on_change=None, history=None):
+def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None):
     """Run `jobs` (phaforce_bench.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
     on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
     s, timed by earlier sessions) informs the ETA."""
-    launch = launch or (lambda job, logfile: subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT,
-                                                              env=job_env()))
     started_at = time.monotonic()
     names = {j.name for j in jobs}
     for job in jobs:
