@@ -13,53 +13,55 @@ usage: python benchmarks/cap_cues.py CHECKPOINT TASK RAISE[,RAISE...] [SEED ...]
 import sys
 
 import numpy as np
+from trace_fast import pressing  # the one definition of a pressing step (F_n > 3 N), beside this script
+
 from phaforce_bench.executor import run_episode
 from phaforce_bench.policy import load_policy
 from phaforce_bench.policy.tensors import obs_tensors
 from phaforce_bench.registry import get_task
 
-PRESSING_N = 3.0
 Z = 2  # index of the height in proprio (TCP position first) and in the object state (sponge position first)
 
 
-def probe(policy, board_raise):
-    """Wrap policy.correct so each Fast-rate call also records p_c on the edited frames: [(real, no force, demo h)]."""
-    rows, correct = [], policy.correct
+class CueProbe:
+    """Wraps policy.correct: each Fast-rate call also records CAP's p_c on the real frame and the two edited ones,
+    (real, no force, demo height), into `rows`; `board_raise` is how far the height edit lowers the frame."""
 
-    def p_contact(obs):
-        visual, wrench, proprio = policy._frames(obs_tensors(obs))  # as PhaForcePolicy.correct reads it
-        return float(policy.contact_and_phase(visual, wrench, proprio)[0][0])
+    def __init__(self, policy):
+        self.policy, self.correct, self.rows, self.board_raise = policy, policy.correct, [], 0.0
+        policy.correct = self.wrapped
 
-    def wrapped(obs, *args):
+    def p_contact(self, obs):
+        visual, wrench, proprio = self.policy._frames(obs_tensors(obs))  # as PhaForcePolicy.correct reads it
+        return float(self.policy.contact_and_phase(visual, wrench, proprio)[0][0])
+
+    def wrapped(self, obs, *args):
         no_force = {**obs, "wrench_hist": np.zeros_like(obs["wrench_hist"])}
         lowered = {k: np.array(v, copy=True) for k, v in obs.items()}
-        lowered["proprio"][..., Z] -= board_raise
-        lowered["object_state"][..., Z] -= board_raise
-        rows.append((p_contact(obs), p_contact(no_force), p_contact(lowered)))
-        return correct(obs, *args)
-
-    policy.correct = wrapped
-    return rows
+        lowered["proprio"][..., Z] -= self.board_raise
+        lowered["object_state"][..., Z] -= self.board_raise
+        self.rows.append((self.p_contact(obs), self.p_contact(no_force), self.p_contact(lowered)))
+        return self.correct(obs, *args)
 
 
 def main(ckpt, task, raises, seeds):
     spec = get_task(task)
+    policy, _ = load_policy(ckpt, task=spec)
+    probe = CueProbe(policy)
     print("| board_raise | seed | pressing steps | median F_n (N) | p_c | p_c, no force | p_c, demo height |")
     print("|---|---|---|---|---|---|---|")
     for r in raises:
         env = spec.make_env("state", board_raise=r)
+        probe.board_raise = r
         for seed in seeds:
-            policy, _ = load_policy(ckpt, task=spec)
-            policy_rows = probe(policy, r)
+            probe.rows.clear()
             ep, _ = run_episode(env, spec, policy, seed=seed)
-            force = np.array([e["normal_force"] for e in ep.evaluations])
-            rows = np.array(policy_rows)[: len(force)]
-            pressing = force[: len(rows)] > PRESSING_N
-            if not pressing.any():
+            force, pressed = pressing(ep)  # one row per control step, as the evaluations
+            if not pressed.any():
                 print(f"| {r} | {seed} | 0 | - | - | - | - |", flush=True)
                 continue
-            med = np.median(rows[pressing], axis=0)
-            print(f"| {r} | {seed} | {int(pressing.sum())} | {np.median(force[pressing]):.1f} | {med[0]:.2f} | "
+            med = np.median(np.array(probe.rows)[pressed], axis=0)
+            print(f"| {r} | {seed} | {int(pressed.sum())} | {np.median(force[pressed]):.1f} | {med[0]:.2f} | "
                   f"{med[1]:.2f} | {med[2]:.2f} |", flush=True)
 
 

@@ -12,13 +12,13 @@ usage: python benchmarks/cap_height_jitter.py OUT_DIR [J=0.04]   (MUJOCO_GL=egl 
 then:  phaforce-bench eval --checkpoint OUT_DIR/policy.pt --task wipe-ood --trials 20 --seed 1000 --out ...
 """
 import sys
+from pathlib import Path
 
 import torch
+from cap_cues import Z  # the height's index in proprio and in the wiping object state, beside this script
 
 from phaforce_bench.phaforce.modeling_phaforce import PhaForcePolicy
 from phaforce_bench.train import train_method
-
-Z = 2  # the height's index in proprio (TCP position first) and in the wiping object state (sponge position first)
 
 
 def jittered_cap_stage(jitter):
@@ -41,7 +41,7 @@ def jittered_cap_stage(jitter):
 def main(out, jitter=0.04):
     PhaForcePolicy.stage_loss = jittered_cap_stage(jitter)
     _, summary = train_method("phaforce", "data/wipe-id.hdf5", out, task="wipe-id", profile="cpu",
-                              resume=(__import__("pathlib").Path(out) / "train_state.pt").exists())
+                              resume=(Path(out) / "train_state.pt").exists())  # continue a killed run
     print(summary)
 
 

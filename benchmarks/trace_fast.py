@@ -19,24 +19,28 @@ from phaforce_bench.registry import get_task
 PRESSING_N = 3.0
 
 
-def trace(policy, spec, board_raise, seed):
-    env = spec.make_env("state", board_raise=board_raise)
+def pressing(episode):
+    """(F_n (T,), the steps the sponge presses the board (T,) bool) of an episode."""
+    force = np.array([e["normal_force"] for e in episode.evaluations])
+    return force, force > PRESSING_N
+
+
+def trace(env, policy, spec, board_raise, seed):
     ep, rec = run_episode(env, spec, policy, seed=seed)
-    force = np.array([e["normal_force"] for e in ep.evaluations])
-    pressing = force > PRESSING_N
+    force, pressed = pressing(ep)
     offset = np.array(rec["offset"])  # xi_t (6,), TCP frame: z is the tool axis, into the board
-    belief = [b for b, p in zip(rec["phase_belief"], pressing) if p and b is not None]
+    belief = [b for b, p in zip(rec["phase_belief"], pressed) if p and b is not None]
     believed = np.array([spec.phase_names[int(np.argmax(b))] for b in belief]) if belief else np.array([])
     at_bound = np.linalg.norm(offset[:, :3], axis=1) >= 0.999 * MAX_OFFSET_TRANSLATION
     slow_z = np.array([a[2] for a in rec["slow_action"]])
-    row = {"raise": board_raise, "seed": seed, "success": ep.success, "pressing_steps": int(pressing.sum())}
-    if pressing.any():
-        row.update(F_n=float(np.median(force[pressing])),
+    row = {"raise": board_raise, "seed": seed, "success": ep.success, "pressing_steps": int(pressed.sum())}
+    if pressed.any():
+        row.update(F_n=float(np.median(force[pressed])),
                    wiping_belief=float(np.mean(believed == "wiping")) if len(believed) else float("nan"),
-                   contact_prob=float(np.nanmedian(np.array(rec["contact_prob"])[pressing])),
-                   xi_z_cm=float(np.median(offset[pressing, 2]) * 100),
-                   at_bound=float(np.mean(at_bound[pressing])),
-                   slow_z=float(np.median(slow_z[pressing])))
+                   contact_prob=float(np.nanmedian(np.array(rec["contact_prob"])[pressed])),
+                   xi_z_cm=float(np.median(offset[pressed, 2]) * 100),
+                   at_bound=float(np.mean(at_bound[pressed])),
+                   slow_z=float(np.median(slow_z[pressed])))
     return row
 
 
@@ -47,8 +51,9 @@ def main(ckpt, task, raises, seeds):
           "| at the 5 cm bound | slow plan z (m) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in raises:
+        env = spec.make_env("state", board_raise=r)
         for seed in seeds:
-            row = trace(policy, spec, r, seed)
+            row = trace(env, policy, spec, r, seed)
             if row["pressing_steps"] == 0:
                 print(f"| {r} | {seed} | {row['success']} | 0 | - | - | - | - | - | - |")
                 continue
