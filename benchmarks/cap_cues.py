@@ -15,10 +15,10 @@ import sys
 import numpy as np
 from trace_fast import pressing  # the one definition of a pressing step (F_n > 3 N), beside this script
 
-from phaforce_bench.executor import run_episode
-from phaforce_bench.policy import load_policy
-from phaforce_bench.policy.tensors import obs_tensors
-from phaforce_bench.registry import get_task
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.policy.tensors import obs_tensors
+from phaforce_bench.core.registry import get_task
 
 Z = 2  # index of the height in proprio (TCP position first) and in the object state (sponge position first)
 

@@ -17,8 +17,8 @@ from pathlib import Path
 import torch
 from cap_cues import Z  # the height's index in proprio and in the wiping object state, beside this script
 
-from phaforce_bench.phaforce.modeling_phaforce import PhaForcePolicy
-from phaforce_bench.train import train_method
+from phaforce_bench.methods.phaforce.modeling_phaforce import PhaForcePolicy
+from phaforce_bench.app.train import train_method
 
 
 def jittered_cap_stage(jitter):

@@ -17,7 +17,7 @@ tasks=${*:-charger usb drawer wipe-id wipe-ood}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 mkdir -p runs results
 for task in $tasks; do
-  demo=$(python -c "from phaforce_bench.registry import get_task; print(get_task('$task').demo_task)")
+  demo=$(python -c "from phaforce_bench.core.registry import get_task; print(get_task('$task').demo_task)")
   out=runs/${method}_${demo}
   if [ -f "$out/done" ]; then :
   elif [ "$method" = phaforce_wo_fast ]; then python benchmarks/derive_wo_fast.py "runs/phaforce_${demo}" "$out"

@@ -7,9 +7,9 @@ One row per (method, profile); one column per task that any summary evaluated, i
 
 import sys
 
-from phaforce_bench.registry import get_task, task_names
-from phaforce_bench.stats import format_rate
-from phaforce_bench.tables import RecordError, load_summaries
+from phaforce_bench.core.registry import get_task, task_names
+from phaforce_bench.lib.stats import format_rate
+from phaforce_bench.reporting.tables import RecordError, load_summaries
 
 
 def load(paths):

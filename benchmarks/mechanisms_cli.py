@@ -8,7 +8,7 @@ import argparse
 import json
 import sys
 
-from phaforce_bench.io import atomic_write_json
+from phaforce_bench.lib.io import atomic_write_json
 
 
 def main(measure, table, script, description, argv=None):

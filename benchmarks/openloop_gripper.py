@@ -12,8 +12,8 @@ import argparse
 import numpy as np
 import torch
 
-from phaforce_bench.data import SequenceDataset
-from phaforce_bench.policy import load_policy
+from phaforce_bench.core.data import SequenceDataset
+from phaforce_bench.core.policy import load_policy
 
 
 def main():

@@ -1,5 +1,5 @@
 """Paired comparison of two methods evaluated on the same seeds: per task, the trials only one of them solved and
-McNemar's exact test (two-sided binomial on the discordant pairs; phaforce_bench.stats.mcnemar_exact).
+McNemar's exact test (two-sided binomial on the discordant pairs; phaforce_bench.lib.stats.mcnemar_exact).
 The runner and `phaforce-bench tables` print the same comparison for PhaForce (tables.paired_table); this script
 compares any two, diagnostics included.
 
@@ -13,8 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
-from phaforce_bench.stats import mcnemar_exact
-from phaforce_bench.tables import RecordError, paired_counts
+from phaforce_bench.lib.stats import mcnemar_exact
+from phaforce_bench.reporting.tables import RecordError, paired_counts
 
 
 def outcomes(results, method, task):

@@ -30,10 +30,10 @@ from pathlib import Path
 
 import torch
 
-from phaforce_bench.evaluate import evaluate, summary_path
-from phaforce_bench.phaforce.modeling_phaforce import SLOW_MODULES, PhaForcePolicy
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.app.evaluate import evaluate, summary_path
+from phaforce_bench.methods.phaforce.modeling_phaforce import SLOW_MODULES, PhaForcePolicy
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 VARIANTS = {"slow_learned_fast_uniform": ("learned", "uniform"), "slow_uniform_fast_learned": ("uniform", "learned"),
             "slow_learned_fast_learned": ("learned", "learned")}  # the last rebuilds PhaForce: a check of the split

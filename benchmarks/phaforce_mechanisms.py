@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from phaforce_bench.data import SequenceDataset, split_demos
-from phaforce_bench.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
-from phaforce_bench.phaforce.fusion import ALPHA_MAX, ALPHA_MIN, orthogonal_residual
-from phaforce_bench.policy import load_policy
+from phaforce_bench.core.data import SequenceDataset, split_demos
+from phaforce_bench.methods.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
+from phaforce_bench.methods.phaforce.fusion import ALPHA_MAX, ALPHA_MIN, orthogonal_residual
+from phaforce_bench.core.policy import load_policy
 
 import mechanisms_cli  # benchmarks/mechanisms_cli.py, beside this script
 
@@ -50,7 +50,7 @@ def auc(scores, labels):
 def measure(run, data):
     policy, meta = load_policy(Path(run) / "policy.pt")
     c = policy.config
-    _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.train)
+    _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.app.train)
     opts = type(policy).dataset_options(c)
     dataset = SequenceDataset(data, task=policy.task, obs_mode=c.obs_mode, cameras=c.cameras, n_obs_steps=1,
                               horizon=c.horizon, wrench_window=c.wrench_window, gripper_obs=c.gripper_obs, demos=val,

@@ -18,9 +18,9 @@ import matplotlib
 matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 
-from phaforce_bench.io import atomic_write_text  # noqa: E402
-from phaforce_bench.plots import save_figure  # noqa: E402
-from phaforce_bench.registry import get_task  # noqa: E402
+from phaforce_bench.lib.io import atomic_write_text  # noqa: E402
+from phaforce_bench.reporting.plots import save_figure  # noqa: E402
+from phaforce_bench.core.registry import get_task  # noqa: E402
 
 
 def val_losses(log_csv):

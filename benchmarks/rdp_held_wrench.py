@@ -12,10 +12,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from phaforce_bench.evaluate import evaluate, summary_path
-from phaforce_bench.policy.base import FastOutput
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.app.evaluate import evaluate, summary_path
+from phaforce_bench.core.policy.base import FastOutput
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 VARIANT = "rdp_held_wrench"
 

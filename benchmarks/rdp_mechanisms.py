@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from phaforce_bench.data import SequenceDataset, split_demos
-from phaforce_bench.geometry import rot6d_to_mat
-from phaforce_bench.policy import load_policy
+from phaforce_bench.core.data import SequenceDataset, split_demos
+from phaforce_bench.lib.geometry import rot6d_to_mat
+from phaforce_bench.core.policy import load_policy
 
 import mechanisms_cli  # benchmarks/mechanisms_cli.py, beside this script
 
@@ -39,7 +39,7 @@ def pose_distance(a, b):
 def measure(run, data, seed=0):
     policy, meta = load_policy(Path(run) / "policy.pt")
     c = policy.config
-    _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.train)
+    _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.app.train)
     dataset = SequenceDataset(data, task=policy.task, obs_mode=c.obs_mode, cameras=c.cameras, n_obs_steps=1,
                               horizon=c.horizon, wrench_window=c.wrench_window, gripper_obs=c.gripper_obs, demos=val,
                               fields=("wrench_future",))

@@ -7,7 +7,7 @@ python benchmarks/rdp_mechanisms.py --table results/rdp/mechanisms_*.json > /tmp
 python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood > /tmp/pb_table.md 2>/dev/null
 python -c "
 from pathlib import Path
-from phaforce_bench.tables import failure_mode_table, load_summaries, to_markdown
+from phaforce_bench.reporting.tables import failure_mode_table, load_summaries, to_markdown
 print(to_markdown(failure_mode_table(load_summaries(Path('results').glob('eval_*.summary.json')))))" > /tmp/modes.md 2>/dev/null
 { python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori rdp; do
     python benchmarks/paired.py phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md

@@ -32,9 +32,9 @@ def half_erased(rows):
 
 
 def end_state(out, param, value, method, task, seeds):
-    from phaforce_bench.executor import run_episode
-    from phaforce_bench.policy import load_policy
-    from phaforce_bench.registry import get_task
+    from phaforce_bench.core.executor import run_episode
+    from phaforce_bench.core.policy import load_policy
+    from phaforce_bench.core.registry import get_task
 
     spec = get_task(task)
     env = spec.make_env("state", **{param: value})

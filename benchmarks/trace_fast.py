@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Does the Fast corrector absorb a raised board? Per episode, over the steps the sponge presses the board
 (F_n > 3 N): the median F_n, the median believed phase and contact probability, the Fast offset xi_t along the
-TCP's z (the integrator of phaforce_bench/fast.py, bounded at 5 cm) and how often it is at its bound, and the slow
+TCP's z (the integrator of phaforce_bench/core/fast.py, bounded at 5 cm) and how often it is at its bound, and the slow
 plan's command height against the demonstrations' (board_raise 0) for the same seed.
 
 usage: python benchmarks/trace_fast.py CHECKPOINT TASK RAISE[,RAISE...] [SEED ...]   (MUJOCO_GL=egl)
@@ -11,10 +11,10 @@ import sys
 
 import numpy as np
 
-from phaforce_bench.executor import run_episode
-from phaforce_bench.fast import MAX_OFFSET_TRANSLATION
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.fast import MAX_OFFSET_TRANSLATION
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 PRESSING_N = 3.0
 

@@ -5,17 +5,17 @@ usage: python benchmarks/trace_gripper.py CHECKPOINT TASK DATASET [SEED ...]   (
 Prints, per seed, the first control step whose executed width command is < 3 cm, the TCP z there, the measured
 width 30 steps later, and success; on a seed that is also a demonstration's (the dataset's seeds), how far
 that close is from the demonstration's own (a close far from it is a close in mid-air); then the first two
-demos of DATASET. (The project's copy of ../shared/tools/trace-gripper.py, on phaforce_bench.diagnostics.)
+demos of DATASET. (The project's copy of ../shared/tools/trace-gripper.py, on phaforce_bench.app.diag.closes.)
 """
 import sys
 
 import h5py
 import numpy as np
 
-from phaforce_bench.diagnostics import demo_close, episode_close
-from phaforce_bench.executor import run_episode
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.app.diag.closes import demo_close, episode_close
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 
 def demo_of_seed(f, seed):

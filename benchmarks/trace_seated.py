@@ -11,9 +11,9 @@ import sys
 
 import numpy as np
 
-from phaforce_bench.executor import run_episode
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 
 def main(ckpt, task, seeds):

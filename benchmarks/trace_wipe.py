@@ -11,10 +11,10 @@ import sys
 
 import numpy as np
 
-from phaforce_bench.constants import CONTROL_FREQ
-from phaforce_bench.executor import run_episode
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.lib.constants import CONTROL_FREQ
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
 
 
 def first(flags):

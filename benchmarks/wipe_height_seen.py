@@ -6,7 +6,7 @@ on collect, train and eval: tasks "wipe-id-height" (demonstrations, Wipe-ID) and
 """
 from dataclasses import replace
 
-from phaforce_bench.registry import get_task, register_task
+from phaforce_bench.core.registry import get_task, register_task
 
 WIPE_ID_HEIGHT = replace(get_task("wipe-id"), name="wipe-id-height", env_kwargs={"observe_board_height": True},
                          gym_id=None, description="wipe-id, the board's height in the state observation")

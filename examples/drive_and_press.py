@@ -13,7 +13,7 @@ import numpy as np
 import robosuite
 
 import robosuite_tasks  # noqa: F401  (registers Rizon4s and ContactRichEnv)
-from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply
+from phaforce_bench.lib.geometry import axis_angle_to_quat, quat_multiply
 
 TABLE_TOP_Z = 0.8
 FINGERTIP_BELOW_TCP = 0.006

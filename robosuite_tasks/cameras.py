@@ -3,9 +3,9 @@
 import mujoco
 import numpy as np
 
-from phaforce_bench.checks import check_int
-from phaforce_bench.constants import DEFAULT_CAMERAS  # noqa: F401  (re-exported: the public names, in order)
-from phaforce_bench.geometry import mat_to_quat
+from phaforce_bench.lib.checks import check_int
+from phaforce_bench.lib.constants import DEFAULT_CAMERAS  # noqa: F401  (re-exported: the public names, in order)
+from phaforce_bench.lib.geometry import mat_to_quat
 
 # Public camera names -> MJCF camera names. `wrist` is robosuite's eye_in_hand camera at the flange.
 CAMERA_MJCF_NAMES = {"wrist": "robot0_eye_in_hand", "left": "left", "right": "right"}

@@ -31,9 +31,9 @@ from robosuite.models.arenas import TableArena
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.observables import Observable, sensor
 
-from phaforce_bench.checks import check_int, check_number
-from phaforce_bench.constants import ACTION_DIM, CONTROL_FREQ, DEFAULT_CAMERAS, GRIPPER_WIDTH_RANGE, OBS_MODES
-from phaforce_bench.geometry import validate_quat
+from phaforce_bench.lib.checks import check_int, check_number
+from phaforce_bench.lib.constants import ACTION_DIM, CONTROL_FREQ, DEFAULT_CAMERAS, GRIPPER_WIDTH_RANGE, OBS_MODES
+from phaforce_bench.lib.geometry import validate_quat
 from robosuite_tasks.cameras import (
     CAMERA_MJCF_NAMES,
     apply_fast_render_settings,

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from phaforce_bench.geometry import quat_slerp
+from phaforce_bench.lib.geometry import quat_slerp
 
 # Translational N/m (x y z) then rotational N*m/rad (roll pitch yaw), in the TCP frame.
 DEFAULT_STIFFNESS = (1000.0, 1000.0, 1000.0, 60.0, 60.0, 60.0)

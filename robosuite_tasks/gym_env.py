@@ -5,7 +5,7 @@ import numpy as np
 import robosuite
 from gymnasium import spaces
 
-from phaforce_bench.constants import CONTROL_FREQ
+from phaforce_bench.lib.constants import CONTROL_FREQ
 from robosuite_tasks.cameras import CAMERA_MJCF_NAMES, DEFAULT_CAMERA_SIZE
 from robosuite_tasks.contact_env import ACTION_QUAT_TOL, check_seed
 
@@ -41,7 +41,7 @@ class ContactRichGymEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode={render_mode!r}: expected None or one of {self.metadata['render_modes']}")
         if ":" in env_name:  # a "module:Class" reference (TaskSpec.env): importing it registers the class
-            from phaforce_bench.refs import resolve
+            from phaforce_bench.lib.refs import resolve
 
             env_name = resolve(env_name).__name__
         env_kwargs.setdefault("robots", "Rizon4s")
@@ -119,7 +119,7 @@ def register_gym_envs():
     """Register the base scene and every registered task's Gymnasium id; later registrations follow."""
     import warnings
 
-    from phaforce_bench.registry import TASKS
+    from phaforce_bench.core.registry import TASKS
 
     if f"{GYM_NAMESPACE}/ContactRich-v0" not in gym.registry:
         gym.register(id=f"{GYM_NAMESPACE}/ContactRich-v0", entry_point="robosuite_tasks.gym_env:ContactRichGymEnv",

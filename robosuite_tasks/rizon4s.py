@@ -10,7 +10,7 @@ from robosuite.models.grippers.gripper_model import GripperModel
 from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
 from robosuite.robots import register_robot_class
 
-from phaforce_bench.constants import GRIPPER_WIDTH_RANGE  # noqa: F401  (re-exported)
+from phaforce_bench.lib.constants import GRIPPER_WIDTH_RANGE  # noqa: F401  (re-exported)
 from robosuite_tasks.assets import asset_path
 
 # Flexiv's home pose: flange at ~(0.687, -0.113, 0.284) m from the base, pointing straight down.

@@ -12,7 +12,7 @@ at f_c) and kept in a ring buffer holding the last H_w samples (`wrench_hist`, o
 
 import numpy as np
 
-from phaforce_bench.constants import WRENCH_WINDOW
+from phaforce_bench.lib.constants import WRENCH_WINDOW
 
 H_W = WRENCH_WINDOW  # H_w: wrench-history window length in control steps (~1.5 s at 24 Hz)
 GRAVITY = np.array([0.0, 0.0, -9.81])

@@ -11,9 +11,9 @@ from collections import OrderedDict
 
 import numpy as np
 
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.registry import register_task
-from phaforce_bench.spec import Phase, TaskSpec
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.core.registry import register_task
+from phaforce_bench.lib.spec import Phase, TaskSpec
 from robosuite_tasks.contact_env import ContactRichEnv
 
 REACH_TOLERANCE = 0.015  # m, success radius around the goal

@@ -1,10 +1,15 @@
-"""The import graph of the project's own packages: no circles, and imports run one way only.
+"""The import graph of the project's own packages: no circles, and imports run one way only, down the layers
+that the folders show.
 
-    application (cli, collect, train, evaluate, validity, perf, plots, runner/)  ->  {tasks, methods}  ->  library
+    application   phaforce_bench.app        the CLI verbs, the runner, the diagnostics
+    reporting     phaforce_bench.reporting  tables, leaderboard, plots, videos, the paper's numbers
+    plug-ins      robosuite_tasks (tasks); baselines, phaforce_bench.methods (methods)
+    policy core   phaforce_bench.core       registry, nn, policy, training, datasets, executor, rollout
+    library       phaforce_bench.lib        spec, geometry, constants, io, checks, stats, version
 
-Tasks are robosuite_tasks, methods are baselines and phaforce_bench.phaforce (and outside packages, found
-through entry points); the library is the rest of phaforce_bench. Every import counts, also those inside functions: a lazy
-import is still a dependency.
+A layer imports its own and the layers below it; tasks and methods do not import each other, and reporting imports
+no plug-in (it reads records, and finds methods through the registry). Every import counts, also those inside
+functions: a lazy import is still a dependency.
 """
 
 import ast
@@ -12,8 +17,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("phaforce_bench", "robosuite_tasks", "baselines")
-APPLICATION = {f"phaforce_bench.{m}" for m in ("cli", "collect", "train", "evaluate", "validity", "perf", "plots")}
-METHOD_PACKAGES = ("baselines", "phaforce_bench.phaforce")
+# (layer, the package prefixes that make it up), top to bottom
+LAYERS = (
+    ("application", ("phaforce_bench.app",)),
+    ("reporting", ("phaforce_bench.reporting",)),
+    ("tasks", ("robosuite_tasks",)),
+    ("methods", ("baselines", "phaforce_bench.methods")),
+    ("core", ("phaforce_bench.core",)),
+    ("library", ("phaforce_bench.lib",)),
+)
+TOP_LEVEL = {"phaforce_bench", "phaforce_bench.__main__"}  # the package's version, and `python -m phaforce_bench`
 
 
 def _module_name(path):
@@ -58,11 +71,14 @@ def _graph():
 
 
 def _layer(module):
-    if module in APPLICATION or module.startswith("phaforce_bench.runner"):
+    if module == "phaforce_bench":
+        return "library"
+    if module == "phaforce_bench.__main__":
         return "application"
-    if any(module == p or module.startswith(p + ".") for p in METHOD_PACKAGES):
-        return "methods"
-    return "tasks" if module.split(".")[0] == "robosuite_tasks" else "library"
+    for layer, prefixes in LAYERS:
+        if any(module == p or module.startswith(p + ".") for p in prefixes):
+            return layer
+    raise AssertionError(f"{module} is in no layer: put it in one of {[p for _, ps in LAYERS for p in ps]}")
 
 
 def _cycles(graph):
@@ -107,13 +123,29 @@ def test_the_cycle_finder_finds_a_circle():
 
 ALLOWED = {
     "library": {"library"},
-    "tasks": {"library", "tasks"},
-    "methods": {"library", "methods"},
-    "application": {"library", "tasks", "methods", "application"},
+    "core": {"library", "core"},
+    "tasks": {"library", "core", "tasks"},
+    "methods": {"library", "core", "methods"},
+    "reporting": {"library", "core", "reporting"},
+    "application": {"library", "core", "tasks", "methods", "reporting", "application"},
 }
 
 
-def test_imports_run_one_way_application_to_plugins_to_library():
+def test_every_module_is_in_a_layer_package():
+    """No flat module beside the layer packages: a new module has to say which layer it belongs to."""
+    loose = sorted(m for m in _modules() if m.count(".") == 1 and m.startswith("phaforce_bench.")
+                   and m not in TOP_LEVEL and not any(m == p for _, ps in LAYERS for p in ps))
+    assert loose == []
+    assert {_layer(m) for m in _modules()} == {layer for layer, _ in LAYERS}
+
+
+def test_imports_run_down_the_layers():
     wrong = sorted(f"{m} ({_layer(m)}) imports {t} ({_layer(t)})"
                    for m, targets in _graph().items() for t in targets if _layer(t) not in ALLOWED[_layer(m)])
     assert wrong == []
+
+
+def test_the_layer_check_catches_an_upward_import():
+    graph = {"phaforce_bench.core.executor": {"robosuite_tasks.wiping.env"}, "phaforce_bench.lib.io": set()}
+    wrong = [(m, t) for m, ts in graph.items() for t in ts if _layer(t) not in ALLOWED[_layer(m)]]
+    assert wrong == [("phaforce_bench.core.executor", "robosuite_tasks.wiping.env")]

@@ -8,10 +8,10 @@ import pytest
 
 from baselines.dp.configuration_dp import DPConfig
 from baselines.dp.modeling_dp import DiffusionPolicy
-from phaforce_bench.cli import main
-from phaforce_bench.evaluate import evaluate
-from phaforce_bench.policy import apply_profile, save_policy
-from phaforce_bench.registry import get_task
+from phaforce_bench.app.cli import main
+from phaforce_bench.app.evaluate import evaluate
+from phaforce_bench.core.policy import apply_profile, save_policy
+from phaforce_bench.core.registry import get_task
 from tests import reach_task, tiny_task  # noqa: F401  (register table-reach and table-press)
 
 SHAPES = {"wrench_hist": (36, 6), "proprio": (9,), "object_state": (3,)}  # s_t without the width (the default)
@@ -71,7 +71,7 @@ def test_a_failed_evaluation_leaves_earlier_results_whole(earlier_results, tmp_p
     def crash(*args, **kwargs):
         raise RuntimeError("killed mid-trial")
 
-    monkeypatch.setattr("phaforce_bench.evaluate.run_episode", crash)
+    monkeypatch.setattr("phaforce_bench.app.evaluate.run_episode", crash)
     with pytest.raises(RuntimeError):
         evaluate(policy, get_task("table-press"), trials=2, jsonl=jsonl, log=lambda *a: None)
     assert (jsonl.read_bytes(), summary.read_bytes()) == before
@@ -131,8 +131,8 @@ def test_a_checkpoint_is_not_evaluated_on_a_task_with_other_phases(tmp_path, cap
 
 
 def test_the_checkpoint_records_its_task_and_load_policy_rebuilds_it(tmp_path):
-    from phaforce_bench.policy import load_policy
-    from phaforce_bench.policy.checkpoint import read_checkpoint
+    from phaforce_bench.core.policy import load_policy
+    from phaforce_bench.core.policy.checkpoint import read_checkpoint
 
     ckpt = untrained_checkpoint(tmp_path / "p.pt", "table-press")
     assert read_checkpoint(ckpt)["task"] == {"name": "table-press", "version": "1",
@@ -150,7 +150,7 @@ def test_wipe_ood_may_run_a_wipe_id_policy_and_trains_on_wipe_id_demos():
 
 
 def test_the_eval_record_names_method_profile_task_checkpoint_and_code(tmp_path):
-    from phaforce_bench.policy import load_policy
+    from phaforce_bench.core.policy import load_policy
 
     ckpt = untrained_checkpoint(tmp_path / "p.pt", "table-press")
     policy, meta = load_policy(ckpt, task="table-press")

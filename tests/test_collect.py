@@ -7,11 +7,11 @@ import h5py
 import numpy as np
 import pytest
 
-import phaforce_bench.collect as collect_mod
-from phaforce_bench.collect import collect
-from phaforce_bench.dataset import DatasetError, load_demo, read_metadata, validate_dataset, wrench_history
-from phaforce_bench.rollout import rollout_expert
-from phaforce_bench.registry import get_task, register_task
+import phaforce_bench.app.collect as collect_mod
+from phaforce_bench.app.collect import collect
+from phaforce_bench.core.dataset import DatasetError, load_demo, read_metadata, validate_dataset, wrench_history
+from phaforce_bench.core.rollout import rollout_expert
+from phaforce_bench.core.registry import get_task, register_task
 from tests import tiny_task  # noqa: F401  (registers "table-press")
 
 TASK = "table-press"

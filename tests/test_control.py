@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from phaforce_bench.geometry import quat_multiply, quat_to_axis_angle, quat_inverse, axis_angle_to_quat
+from phaforce_bench.lib.geometry import quat_multiply, quat_to_axis_angle, quat_inverse, axis_angle_to_quat
 from tests.conftest import hold_action, make_env, run
 
 FINGERTIP_BELOW_TCP = 0.006  # the closed pads end 6 mm past the TCP

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import torch
 
-from phaforce_bench.data import SequenceDataset, obs_from_history, proprio_from_env, split_demos
-from phaforce_bench.dataset import DatasetError, write_episode
-from phaforce_bench.geometry import action10_to_action8, quat_normalize, quat_to_mat, quat_to_rot6d
-from phaforce_bench.rollout import rollout
-from phaforce_bench.registry import get_task
+from phaforce_bench.core.data import SequenceDataset, obs_from_history, proprio_from_env, split_demos
+from phaforce_bench.core.dataset import DatasetError, write_episode
+from phaforce_bench.lib.geometry import action10_to_action8, quat_normalize, quat_to_mat, quat_to_rot6d
+from phaforce_bench.core.rollout import rollout
+from phaforce_bench.core.registry import get_task
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 TASK = "table-press"
@@ -250,7 +250,7 @@ def test_the_same_training_command_trains_the_same_network_whatever_the_global_r
     """torch seeds its default generator randomly at start-up: the initial weights must come from config.seed."""
     import torch
 
-    from phaforce_bench.train import train_method
+    from phaforce_bench.app.train import train_method
 
     weights = []
     for run, noise in enumerate((1, 2)):
@@ -277,7 +277,7 @@ def test_without_the_gripper_in_proprio_the_planner_sees_position_and_rot6d_only
 
 
 def test_with_gripper_levels_every_width_target_is_one_of_the_declared_levels(two_demo_file):
-    from phaforce_bench.data import snap_to_levels
+    from phaforce_bench.core.data import snap_to_levels
 
     np.testing.assert_array_equal(snap_to_levels([0.08, 0.05, 0.03, 0.0, 0.1], (0.08, 0.0)), [0.08, 0.08, 0.0, 0.0, 0.08])
     plain = SequenceDataset(two_demo_file)

@@ -11,8 +11,8 @@ from baselines.dp.configuration_dp import DPConfig
 from baselines.dp.modeling_dp import DiffusionPolicy
 from baselines.dp_force.configuration_dp_force import DPForceConfig
 from baselines.dp_force.modeling_dp_force import DiffusionPolicyForceConcat
-from phaforce_bench.geometry import action8_to_action10
-from phaforce_bench.policy import Chunk, apply_profile, load_policy, save_policy
+from phaforce_bench.lib.geometry import action8_to_action10
+from phaforce_bench.core.policy import Chunk, apply_profile, load_policy, save_policy
 
 SHAPES = {"object_state": (5,), "wrench_hist": (36, 6), "proprio": (9,)}  # s_t without the width (default)
 
@@ -170,7 +170,7 @@ def test_a_checkpoint_that_would_run_code_is_not_executed(tmp_path):
 def test_the_gripper_head_commands_only_the_tasks_levels_and_adds_its_cross_entropy():
     from dataclasses import replace
 
-    from phaforce_bench.registry import get_task
+    from phaforce_bench.core.registry import get_task
     from tests import tiny_task  # noqa: F401  (registers table-press)
 
     config = replace(apply_profile(DPConfig(), "smoke"), gripper_head=True)

@@ -6,8 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from phaforce_bench.registry import get_task
-from phaforce_bench.rollout import SIGNAL_KEYS, label_agreement, rollout_expert
+from phaforce_bench.core.registry import get_task
+from phaforce_bench.core.rollout import SIGNAL_KEYS, label_agreement, rollout_expert
 from robosuite_tasks.drawer import constants
 from robosuite_tasks.drawer.constants import DETENT_TRAVEL, JAM_FRICTION
 from robosuite_tasks.drawer.env import DrawerOpening

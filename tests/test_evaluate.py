@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from phaforce_bench.evaluate import evaluate
-from phaforce_bench.policy import Policy, PolicyConfig
-from phaforce_bench.registry import get_task
+from phaforce_bench.app.evaluate import evaluate
+from phaforce_bench.core.policy import Policy, PolicyConfig
+from phaforce_bench.core.registry import get_task
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 SPEC = get_task("table-press")
@@ -55,7 +55,7 @@ def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterru
     assert resumed.read_text() == straight.read_text() and not partial.exists()
     assert said[0].startswith("resuming after 2 finished trials") and sum("trial" in s for s in said) == 1 + 1
     # a commit between the two sessions: the code version is recorded, not part of the run's identity
-    import phaforce_bench.evaluate as evaluate_module
+    import phaforce_bench.app.evaluate as evaluate_module
 
     partial.write_text(lines[0] + "\n")
     said = []
@@ -85,7 +85,7 @@ def test_environment_overrides_are_applied_recorded_and_checked(tmp_path):
 
 
 def test_the_video_shows_the_three_cameras_with_the_phase_and_the_force_under_them(tmp_path):
-    from phaforce_bench.video import BAND, annotated_frames, write_video
+    from phaforce_bench.reporting.video import BAND, annotated_frames, write_video
 
     rng = np.random.default_rng(0)
     images = {c: rng.integers(0, 255, (3, 32, 40, 3), dtype=np.uint8) for c in ("wrist", "left", "right")}
@@ -120,8 +120,8 @@ class PressPolicy(HoverPolicy):
 
 def test_rendering_the_cameras_changes_nothing_in_the_episode():
     """run --video renders each evaluation's first trial again: the video shows the trial the records count."""
-    from phaforce_bench.constants import DEFAULT_CAMERAS
-    from phaforce_bench.executor import run_episode
+    from phaforce_bench.lib.constants import DEFAULT_CAMERAS
+    from phaforce_bench.core.executor import run_episode
 
     episodes = []
     for cameras in ({}, {"camera_names": DEFAULT_CAMERAS, "camera_size": 32}):
@@ -142,7 +142,7 @@ def test_rendering_the_cameras_changes_nothing_in_the_episode():
 def test_the_code_version_is_dirty_for_changed_code_not_for_results_or_docs(tmp_path):
     import subprocess
 
-    from phaforce_bench.version import describe_checkout
+    from phaforce_bench.lib.version import describe_checkout
 
     def git(*args):
         subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True,

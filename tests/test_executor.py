@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from phaforce_bench.executor import ExecutorConfig, SlowFastActor, run_episode
-from phaforce_bench.fast import compose_residual
-from phaforce_bench.policy import Chunk, FastOutput, Policy, PolicyConfig
-from phaforce_bench.registry import get_task
+from phaforce_bench.core.executor import ExecutorConfig, SlowFastActor, run_episode
+from phaforce_bench.core.fast import compose_residual
+from phaforce_bench.core.policy import Chunk, FastOutput, Policy, PolicyConfig
+from phaforce_bench.core.registry import get_task
 from tests import tiny_task  # noqa: F401
 
 SPEC = get_task("table-press")

@@ -1,11 +1,11 @@
-"""Property and explicit tests of phaforce_bench.geometry."""
+"""Property and explicit tests of phaforce_bench.lib.geometry."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from phaforce_bench import geometry as g
+from phaforce_bench.lib import geometry as g
 
 SETTINGS = settings(max_examples=50, deadline=None)
 EYE4 = np.eye(4)

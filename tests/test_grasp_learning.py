@@ -14,12 +14,12 @@ import h5py
 import numpy as np
 import pytest
 
-from phaforce_bench.collect import collect
-from phaforce_bench.diagnostics import demo_close, episode_close
-from phaforce_bench.executor import run_episode
-from phaforce_bench.policy import load_policy
-from phaforce_bench.registry import get_task
-from phaforce_bench.train import train_method
+from phaforce_bench.app.collect import collect
+from phaforce_bench.app.diag.closes import demo_close, episode_close
+from phaforce_bench.core.executor import run_episode
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.core.registry import get_task
+from phaforce_bench.app.train import train_method
 
 pytestmark = pytest.mark.slow
 

@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from phaforce_bench import io
-from phaforce_bench.tables import Table, write_tables
+from phaforce_bench.lib import io
+from phaforce_bench.reporting.tables import Table, write_tables
 
 
 def test_a_full_disk_during_a_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):

@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from phaforce_bench.cli import main
-from phaforce_bench.evaluate import evaluate
-from phaforce_bench.leaderboard import leaderboard
-from phaforce_bench.policy import Policy, PolicyConfig
-from phaforce_bench.registry import get_task, register_method
-from phaforce_bench.tables import RecordError
+from phaforce_bench.app.cli import main
+from phaforce_bench.app.evaluate import evaluate
+from phaforce_bench.reporting.leaderboard import leaderboard
+from phaforce_bench.core.policy import Policy, PolicyConfig
+from phaforce_bench.core.registry import get_task, register_method
+from phaforce_bench.reporting.tables import RecordError
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 

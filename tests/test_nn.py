@@ -2,9 +2,9 @@
 
 import torch
 
-from phaforce_bench.nn.force import ForceEncoder
-from phaforce_bench.nn.unet1d import ConditionalUnet1D
-from phaforce_bench.nn.vision import MultiViewEncoder, StateEncoder, crop
+from phaforce_bench.core.nn.force import ForceEncoder
+from phaforce_bench.core.nn.unet1d import ConditionalUnet1D
+from phaforce_bench.core.nn.vision import MultiViewEncoder, StateEncoder, crop
 
 
 def test_force_encoder_returns_per_step_tokens_and_a_pooled_embedding():
@@ -68,7 +68,7 @@ def test_the_split_film_equals_diffusion_policys_linear_over_the_concatenated_co
 def test_the_batch_one_matmul_convolution_equals_torchs():
     from torch.nn import functional as F
 
-    from phaforce_bench.nn.unet1d import Conv1d
+    from phaforce_bench.core.nn.unet1d import Conv1d
 
     torch.manual_seed(0)
     for c_in, c_out, kernel, length in ((10, 48, 5, 16), (192, 96, 5, 4), (48, 10, 1, 16)):
@@ -82,7 +82,7 @@ def test_the_batch_one_matmul_convolution_equals_torchs():
 def test_traced_ddim_sampling_follows_the_diffusers_scheduler_loop():
     import copy
 
-    from phaforce_bench.nn.diffusion import DiffusionHead
+    from phaforce_bench.core.nn.diffusion import DiffusionHead
 
     torch.manual_seed(0)
     head = DiffusionHead(10, 16, 32, down_dims=(32, 64, 128)).eval()
@@ -110,7 +110,7 @@ def test_minmax_normalizer_maps_the_data_range_to_minus_one_one_and_back():
     import numpy as np
     import pytest
 
-    from phaforce_bench.nn.normalizer import Normalizer
+    from phaforce_bench.core.nn.normalizer import Normalizer
 
     rng = np.random.default_rng(0)
     actions = rng.uniform([-1, 0, 5], [3, 0, 9], size=(500, 3))  # the middle dimension never varies
@@ -129,7 +129,7 @@ def test_minmax_normalizer_maps_the_data_range_to_minus_one_one_and_back():
 def test_robust_scaling_keeps_free_space_readings_distinguishable_despite_contact_spikes():
     import numpy as np
 
-    from phaforce_bench.nn.normalizer import FieldNormalizer
+    from phaforce_bench.core.nn.normalizer import FieldNormalizer
 
     free = np.random.default_rng(1).normal(0, 0.05, size=(900, 1))
     spikes = np.full((100, 1), 80.0)
@@ -140,7 +140,7 @@ def test_robust_scaling_keeps_free_space_readings_distinguishable_despite_contac
 
 
 def test_the_diffusion_head_uses_the_papers_ddim_settings_and_samples_chunks():
-    from phaforce_bench.nn.diffusion import DiffusionHead
+    from phaforce_bench.core.nn.diffusion import DiffusionHead
 
     head = DiffusionHead(action_dim=10, horizon=16, cond_dim=8, down_dims=(16, 32, 64))
     cfg = head.scheduler.config
@@ -156,7 +156,7 @@ def test_the_diffusion_head_uses_the_papers_ddim_settings_and_samples_chunks():
 def test_a_frozen_module_called_at_two_batch_sizes_keeps_one_copy_each():
     """PhaForce's CAP runs on the planner's two frames and the corrector's one, alternately: one re-trace per
     call grew an evaluation to 11 GiB."""
-    from phaforce_bench.nn.force import ForceEncoder
+    from phaforce_bench.core.nn.force import ForceEncoder
 
     enc = ForceEncoder(d_token=8, d_pooled=8, hidden=8).eval().optimize_for_inference()
     with torch.no_grad():

@@ -11,8 +11,8 @@ import textwrap
 
 import pytest
 
-from phaforce_bench.cli import main
-from phaforce_bench.registry import METHODS, TASKS
+from phaforce_bench.app.cli import main
+from phaforce_bench.core.registry import METHODS, TASKS
 
 TASK_MODULE = '''
 """Someone else's task: move the TCP 3 cm to a perceived point in free space."""
@@ -21,8 +21,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.spec import Phase, TaskSpec
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.lib.spec import Phase, TaskSpec
 from robosuite_tasks.contact_env import ContactRichEnv
 
 
@@ -73,8 +73,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from phaforce_bench.geometry import action10_to_action8
-from phaforce_bench.policy import Chunk, Policy, PolicyConfig
+from phaforce_bench.lib.geometry import action10_to_action8
+from phaforce_bench.core.policy import Chunk, Policy, PolicyConfig
 
 
 class LinearChunkPolicy(Policy):

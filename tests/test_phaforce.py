@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from phaforce_bench.phaforce.corrector import RESIDUAL_SCALE, fast_loss, mixed_teacher, route
-from phaforce_bench.phaforce.fusion import DualGatedFusion, orthogonal_residual
-from phaforce_bench.policy import apply_profile, load_policy
-from phaforce_bench.registry import get_task, method_class
-from phaforce_bench.spec import ALPHA_RPY, ALPHA_XYZ, CHANNELS
-from phaforce_bench.train import train_method
+from phaforce_bench.methods.phaforce.corrector import RESIDUAL_SCALE, fast_loss, mixed_teacher, route
+from phaforce_bench.methods.phaforce.fusion import DualGatedFusion, orthogonal_residual
+from phaforce_bench.core.policy import apply_profile, load_policy
+from phaforce_bench.core.registry import get_task, method_class
+from phaforce_bench.lib.spec import ALPHA_RPY, ALPHA_XYZ, CHANNELS
+from phaforce_bench.app.train import train_method
 from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_data import labelled, recorded, write_dataset  # noqa: F401  (recorded: a fixture)
 
@@ -226,7 +226,7 @@ def press_file(tmp_path_factory):
 
 
 def test_caps_training_labels_are_the_future_window_K_f_and_the_offset_delta(press_file):
-    from phaforce_bench.data import SequenceDataset
+    from phaforce_bench.core.data import SequenceDataset
 
     cls = method_class("phaforce")
     config = cls.config_class()
@@ -243,7 +243,7 @@ def test_caps_training_labels_are_the_future_window_K_f_and_the_offset_delta(pre
 
 
 def test_the_teacher_targets_of_a_sample_are_the_declarations_on_its_wrench(press_file):
-    from phaforce_bench.data import SequenceDataset
+    from phaforce_bench.core.data import SequenceDataset
 
     cls = method_class("phaforce")
     data = SequenceDataset(press_file, demos=["demo_0"], **cls.dataset_options(cls.config_class()))
@@ -290,7 +290,7 @@ def test_without_fast_cap_and_slow_are_the_full_methods_networks(trained):
 
 
 def test_a_saved_phaforce_plans_and_corrects_as_before(trained, tmp_path):
-    from phaforce_bench.policy import save_policy
+    from phaforce_bench.core.policy import save_policy
 
     run = trained["phaforce"][0]
     policy, meta = load_policy(run / "policy.pt")
@@ -309,7 +309,7 @@ def test_a_saved_phaforce_plans_and_corrects_as_before(trained, tmp_path):
 
 
 def test_the_derived_wo_fast_is_the_trained_wo_fast(trained):
-    from phaforce_bench.phaforce.modeling_phaforce import without_fast
+    from phaforce_bench.methods.phaforce.modeling_phaforce import without_fast
 
     full, _ = load_policy(trained["phaforce"][0] / "policy.pt")
     trained_wo_fast, _ = load_policy(trained["phaforce_wo_fast"][0] / "policy.pt")
@@ -321,7 +321,7 @@ def test_the_derived_wo_fast_is_the_trained_wo_fast(trained):
 
 # --------------------------------------------------------------------------- the force figure
 def test_the_force_figure_plots_one_episodes_contact_phase_and_force(recorded, tmp_path):
-    from phaforce_bench.plots import episode_traces, plot_episode
+    from phaforce_bench.reporting.plots import episode_traces, plot_episode
 
     policy, _ = train_method("phaforce", recorded[0], tmp_path / "run", profile="smoke", progress=False,
                              log=lambda *a: None)  # on an expert demo: its chunks stay in the workspace
@@ -337,7 +337,7 @@ def test_the_force_figure_plots_one_episodes_contact_phase_and_force(recorded, t
 
 
 def test_the_force_figure_of_a_method_without_a_phase_predictor_is_refused():
-    from phaforce_bench.plots import episode_traces
+    from phaforce_bench.reporting.plots import episode_traces
 
     dp = smoke_policy("dp")
     with pytest.raises(ValueError, match="no contact-aware phase predictor"):

@@ -6,11 +6,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from phaforce_bench.fast import ResidualIntegrator
-from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat, tcp_down_quat, yaw_to_quat
-from phaforce_bench.registry import get_task
-from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.spec import ALPHA
+from phaforce_bench.core.fast import ResidualIntegrator
+from phaforce_bench.lib.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat, tcp_down_quat, yaw_to_quat
+from phaforce_bench.core.registry import get_task
+from phaforce_bench.core.rollout import label_agreement, rollout_expert
+from phaforce_bench.lib.spec import ALPHA
 from robosuite_tasks.plug_in import constants
 from robosuite_tasks.plug_in.env import ChargerPlugIn, USBPlugIn
 from robosuite_tasks.plug_in.expert import BlindInsertionExpert, PlugInExpert
@@ -312,7 +312,7 @@ def test_failed_plug_in_trials_are_classified_by_their_trajectory():
 
 
 def test_socket_offset_biases_the_perceived_socket_and_nothing_else():
-    from phaforce_bench.registry import get_task
+    from phaforce_bench.core.registry import get_task
 
     spec = get_task("usb")
     seen = {}

@@ -7,12 +7,12 @@ import pytest
 import torch
 
 from baselines.rdp.tokenizer import AsymmetricTokenizer
-from phaforce_bench.data import SequenceDataset, split_demos
-from phaforce_bench.geometry import quat_normalize
-from phaforce_bench.policy import apply_profile, load_policy, save_policy
-from phaforce_bench.policy.base import Chunk
-from phaforce_bench.registry import method_class
-from phaforce_bench.train import train_method
+from phaforce_bench.core.data import SequenceDataset, split_demos
+from phaforce_bench.lib.geometry import quat_normalize
+from phaforce_bench.core.policy import apply_profile, load_policy, save_policy
+from phaforce_bench.core.policy.base import Chunk
+from phaforce_bench.core.registry import method_class
+from phaforce_bench.app.train import train_method
 from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_data import labelled, write_dataset
 

@@ -7,10 +7,10 @@ eval`. ~90 s.
 """
 
 from baselines.dp.modeling_dp import DiffusionPolicy
-from phaforce_bench.collect import collect
-from phaforce_bench.evaluate import evaluate
-from phaforce_bench.policy import load_policy
-from phaforce_bench.train import train_method
+from phaforce_bench.app.collect import collect
+from phaforce_bench.app.evaluate import evaluate
+from phaforce_bench.core.policy import load_policy
+from phaforce_bench.app.train import train_method
 from tests import reach_task
 
 TRIALS = 8

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from phaforce_bench.runner.plan import ABLATIONS, RUN_PROFILES, Job, evaluations, plan_jobs, resolve_profile
-from phaforce_bench.runner.scheduler import run_jobs
-from phaforce_bench.tables import ABLATION_METHODS, MAIN_METHODS, WIPING_METHODS
+from phaforce_bench.app.runner.plan import ABLATIONS, RUN_PROFILES, Job, evaluations, plan_jobs, resolve_profile
+from phaforce_bench.app.runner.scheduler import run_jobs
+from phaforce_bench.reporting.tables import ABLATION_METHODS, MAIN_METHODS, WIPING_METHODS
 
 
 def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
@@ -95,8 +95,8 @@ def test_a_killed_run_continues_where_it_stopped(tmp_path):
 
 
 def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_machine(tmp_path):
-    from phaforce_bench.runner.report import recorded_durations
-    from phaforce_bench.runner.scheduler import FIRST_GUESS_S, Progress
+    from phaforce_bench.app.runner.report import recorded_durations
+    from phaforce_bench.app.runner.scheduler import FIRST_GUESS_S, Progress
 
     def job(kind, method, task):
         return Job(kind, f"{kind} {method} on {task}", [], done=tmp_path / task, method=method, task=task)
@@ -116,7 +116,7 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
 
 
 def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(tmp_path):
-    from phaforce_bench.runner.plan import video_jobs
+    from phaforce_bench.app.runner.plan import video_jobs
 
     profile = resolve_profile("cpu")
     jobs = {j.name: j for j in video_jobs(profile, tmp_path)}
@@ -131,7 +131,7 @@ def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(t
 
 
 def test_a_dry_run_says_what_is_done_and_what_would_run_and_runs_nothing(tmp_path):
-    from phaforce_bench.runner.scheduler import plan_text
+    from phaforce_bench.app.runner.scheduler import plan_text
 
     jobs = fake_jobs(tmp_path)  # a -> b -> d and a -> c
     (tmp_path / "a.done").touch()
@@ -144,7 +144,7 @@ def test_a_dry_run_says_what_is_done_and_what_would_run_and_runs_nothing(tmp_pat
 
 
 def test_run_dry_run_prints_the_plan_of_the_profile_and_writes_nothing(tmp_path, capsys):
-    from phaforce_bench.cli import main
+    from phaforce_bench.app.cli import main
 
     out = tmp_path / "quick"
     assert main(["run", "--profile", "quick", "--out", str(out), "--dry-run", "--video"]) == 0  # 8 jobs + 3 videos
@@ -159,7 +159,7 @@ def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
 
 
 def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_that_take_it(tmp_path):
-    from phaforce_bench.runner.plan import parse_sweep, sweep_jobs
+    from phaforce_bench.app.runner.plan import parse_sweep, sweep_jobs
 
     profile = resolve_profile("cpu", methods=["dp", "phaforce_wo_fast"])
     assert parse_sweep("board_raise=0,0.01,0.02") == ("board_raise", (0.0, 0.01, 0.02))
@@ -183,9 +183,9 @@ def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tm
     beside two training jobs."""
     import json
 
-    from phaforce_bench.runner.plan import RunProfile
-    from phaforce_bench.runner.report import write_report
-    from phaforce_bench.runner.scheduler import launch
+    from phaforce_bench.app.runner.plan import RunProfile
+    from phaforce_bench.app.runner.report import write_report
+    from phaforce_bench.app.runner.scheduler import launch
 
     profile = RunProfile("toy", "smoke", tasks=("usb",), methods=("dp",), ablations={"phaforce_wo_fast": ("usb",)},
                          demos=2, trials=2, workers=2)
@@ -216,7 +216,7 @@ def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tm
 
 
 def test_a_killed_run_keeps_the_record_of_the_jobs_it_finished(tmp_path):
-    from phaforce_bench.runner.report import update_run_record
+    from phaforce_bench.app.runner.report import update_run_record
 
     profile, seen = resolve_profile("quick"), []
 
@@ -238,8 +238,8 @@ def test_a_killed_run_keeps_the_record_of_the_jobs_it_finished(tmp_path):
 
 
 def test_a_results_folder_of_another_profile_or_version_is_refused(tmp_path):
-    from phaforce_bench.executor import EXECUTOR_VERSION
-    from phaforce_bench.runner.report import check_results_folder, update_run_record
+    from phaforce_bench.core.executor import EXECUTOR_VERSION
+    from phaforce_bench.app.runner.report import check_results_folder, update_run_record
 
     quick, cpu = resolve_profile("quick"), resolve_profile("cpu")
     check_results_folder(tmp_path, quick)  # an empty folder is fine
@@ -250,13 +250,13 @@ def test_a_results_folder_of_another_profile_or_version_is_refused(tmp_path):
         check_results_folder(tmp_path, cpu)
     (tmp_path / "eval").mkdir()
     summary = tmp_path / "eval" / "eval_dp_wipe-id.summary.json"
-    from phaforce_bench.registry import get_task
+    from phaforce_bench.core.registry import get_task
     summary.write_text(json.dumps({"run": {"task": "wipe-id", "task_version": get_task("wipe-id").version,
                                            "executor_version": EXECUTOR_VERSION - 1}, "results": {}}))
     with pytest.raises(ValueError, match=f"eval_dp_wipe-id.summary.json: evaluated with executor_version "
                                          f"{EXECUTOR_VERSION - 1}, this code has {EXECUTOR_VERSION}"):
         check_results_folder(tmp_path, quick)
-    from phaforce_bench.cli import main
+    from phaforce_bench.app.cli import main
     assert main(["run", "--profile", "quick", "--out", str(tmp_path)]) == 2  # refused before any job starts
 
 
@@ -292,7 +292,7 @@ def test_a_job_whose_prerequisite_runs_again_runs_again(tmp_path):
 
 
 def test_a_sweep_of_policies_since_retrained_is_left_out_of_the_report(tmp_path):
-    from phaforce_bench.runner.report import sweep_tables
+    from phaforce_bench.app.runner.report import sweep_tables
 
     def record(path, sha, successes):
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from phaforce_bench import paper_results
-from phaforce_bench.stats import mcnemar_exact, wilson_interval
-from phaforce_bench.tables import (RecordError, ablation_table, all_tables, failure_mode_table, load_outcomes,
+from phaforce_bench.reporting import paper_results
+from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
+from phaforce_bench.reporting.tables import (RecordError, ablation_table, all_tables, failure_mode_table, load_outcomes,
                                    load_summaries, main_table, paired_table, seated_table,
                                    paper_ablation_table,
                                    paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
@@ -146,7 +146,7 @@ def test_the_seated_table_counts_trials_seated_at_the_end_and_at_any_step(tmp_pa
 
 
 def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_missing_folder(records, tmp_path, capsys):
-    from phaforce_bench.cli import main
+    from phaforce_bench.app.cli import main
 
     folder = next(iter(tmp_path.glob("*.summary.json"))).parent
     assert main(["tables", str(folder), "--out", str(tmp_path / "tables")]) == 0
@@ -161,7 +161,7 @@ def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_miss
 
 
 def test_the_success_rate_bars_are_drawn_from_the_main_table(records, tmp_path):
-    from phaforce_bench.plots import plot_success_rates
+    from phaforce_bench.reporting.plots import plot_success_rates
 
     out = tmp_path / "sr.png"
     plot_success_rates(main_table(records), out)
@@ -171,7 +171,7 @@ def test_the_success_rate_bars_are_drawn_from_the_main_table(records, tmp_path):
 
 
 def test_the_force_histograms_are_drawn_per_method(tmp_path):
-    from phaforce_bench.plots import plot_force_histograms
+    from phaforce_bench.reporting.plots import plot_force_histograms
 
     edges = list(range(0, 61)) + [1e6]
     counts = [0] * 61
@@ -185,8 +185,8 @@ def test_the_force_histograms_are_drawn_per_method(tmp_path):
 
 
 def test_a_sweep_is_a_table_of_success_and_force_per_value_and_a_plot(tmp_path):
-    from phaforce_bench.plots import plot_sweep
-    from phaforce_bench.tables import sweep_table
+    from phaforce_bench.reporting.plots import plot_sweep
+    from phaforce_bench.reporting.tables import sweep_table
 
     points = {}
     for value, k in ((0.0, 12), (0.02, 6), (0.04, 0)):

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 import robosuite
 
-from phaforce_bench.fast import ResidualIntegrator, compose_residual
-from phaforce_bench.geometry import pose_to_mat, quat_to_mat, twist_to_pose_increment
-from phaforce_bench.rollout import rollout_expert
-from phaforce_bench.spec import (
+from phaforce_bench.core.fast import ResidualIntegrator, compose_residual
+from phaforce_bench.lib.geometry import pose_to_mat, quat_to_mat, twist_to_pose_increment
+from phaforce_bench.core.rollout import rollout_expert
+from phaforce_bench.lib.spec import (
     ALPHA_RPY, ALPHA_XYZ, CHANNELS, Phase, comply_teacher, force_tracking_teacher,
 )
-from phaforce_bench.registry import get_task, task_names
+from phaforce_bench.core.registry import get_task, task_names
 from tests import tiny_task
 
 
@@ -111,7 +111,7 @@ def test_the_residual_integrator_integrates_with_a_leak_and_is_bounded():
 
 
 def test_wilson_interval_matches_the_textbook_value():
-    from phaforce_bench.stats import format_rate, wilson_interval
+    from phaforce_bench.lib.stats import format_rate, wilson_interval
 
     lo, hi = wilson_interval(17, 20)
     assert lo == pytest.approx(0.6396, abs=1e-3) and hi == pytest.approx(0.9476, abs=1e-3)
@@ -156,7 +156,7 @@ def test_every_task_declares_the_papers_phases_and_corrective_subspaces(task):
 
 
 def test_the_task_table_in_the_docs_is_generated_from_the_declarations():
-    from phaforce_bench.registry import format_task_table
+    from phaforce_bench.core.registry import format_task_table
 
     table = format_task_table(["usb", "wipe-ood"])
     assert "| usb | `USBPlugIn` | approach, search, recovery, insert, done | search: x y yaw" in table
@@ -220,8 +220,8 @@ def test_only_the_declaration_imports_the_task_package_and_no_module_imports_its
 def test_each_declaration_names_the_packages_phases_env_expert_and_checks_by_reference(package):
     import importlib
 
-    from phaforce_bench.refs import resolve
-    from phaforce_bench.registry import TASKS
+    from phaforce_bench.lib.refs import resolve
+    from phaforce_bench.core.registry import TASKS
 
     constants = importlib.import_module(f"robosuite_tasks.{package}.constants")
     for task in TASK_PACKAGES[package]:
@@ -238,10 +238,10 @@ def test_each_declaration_names_the_packages_phases_env_expert_and_checks_by_ref
 
 def test_the_validity_run_is_generic_over_the_declared_checks():
     """validity.py names no task and imports no task package: each task's figures beyond the expert come
-    from its own ValidityChecks (phaforce_bench/validity.py; the layering is tests/test_architecture.py's)."""
+    from its own ValidityChecks (phaforce_bench/app/validity.py; the layering is tests/test_architecture.py's)."""
     from pathlib import Path
 
-    import phaforce_bench.validity as validity
+    import phaforce_bench.app.validity as validity
 
     path = Path(validity.__file__)
     assert not [m for m in _imports(path) if m.split(".")[0] == "robosuite_tasks"]

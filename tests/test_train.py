@@ -10,9 +10,9 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from phaforce_bench.policy import Policy, PolicyConfig, load_policy
-from phaforce_bench.registry import register_method
-from phaforce_bench.training import EMA, LOG_COLUMNS, train
+from phaforce_bench.core.policy import Policy, PolicyConfig, load_policy
+from phaforce_bench.core.registry import register_method
+from phaforce_bench.core.training import EMA, LOG_COLUMNS, train
 
 torch.set_num_threads(1)
 QUIET = {"progress": False, "log": lambda *a: None}
@@ -250,7 +250,7 @@ class TwoStagePolicy(Policy):
         self.kill_at_step, self.calls, self.encoder_at_head_start, self.begun = None, 0, None, []
 
     def training_stages(self):
-        from phaforce_bench.policy import TrainStage
+        from phaforce_bench.core.policy import TrainStage
 
         return (TrainStage("encoder", ("encoder",), {"train_steps": 20}),
                 TrainStage("head", ("head",), {"train_steps": 30, "lr": 1e-2}))
@@ -320,7 +320,7 @@ def test_a_run_killed_in_a_later_stage_resumes_there_and_ends_with_the_same_weig
 
 
 def test_a_stage_naming_an_unknown_submodule_is_refused(tmp_path, monkeypatch):
-    from phaforce_bench.policy import TrainStage
+    from phaforce_bench.core.policy import TrainStage
 
     policy = make_two_stage()
     monkeypatch.setattr(policy, "training_stages", lambda: (TrainStage("a", ("decoder",)),))

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import robosuite
 
-from phaforce_bench.geometry import quat_xyzw_to_wxyz, yaw_to_quat
-from phaforce_bench.registry import get_task
-from phaforce_bench.rollout import label_agreement, rollout_expert
-from phaforce_bench.teacher_replay import contact_prob_from_wrench, replay_open_loop, replay_with_teacher
+from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, yaw_to_quat
+from phaforce_bench.core.registry import get_task
+from phaforce_bench.core.rollout import label_agreement, rollout_expert
+from phaforce_bench.core.teacher_replay import contact_prob_from_wrench, replay_open_loop, replay_with_teacher
 from robosuite_tasks.wiping.constants import MARKER_RGBA, OOD_BOARD_RAISE, SPONGE_HALF_SIZE
 from robosuite_tasks.wiping.env import sliding_friction
 from robosuite_tasks.wiping.labels import label_wiping
@@ -331,8 +331,8 @@ def test_replay_rejects_mismatched_inputs(ood_env, demo, schedule):
 
 
 def test_the_records_keep_the_distribution_of_f_n_while_wiping():
-    from phaforce_bench.evaluate import _histograms
-    from phaforce_bench.registry import get_task
+    from phaforce_bench.app.evaluate import _histograms
+    from phaforce_bench.core.registry import get_task
     from robosuite_tasks.wiping.constants import PHASES
 
     spec = get_task("wipe-id")

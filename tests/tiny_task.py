@@ -9,9 +9,9 @@ from collections import OrderedDict
 
 import numpy as np
 
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.registry import register_task
-from phaforce_bench.spec import Phase, TaskSpec, force_tracking_teacher
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.core.registry import register_task
+from phaforce_bench.lib.spec import Phase, TaskSpec, force_tracking_teacher
 from robosuite_tasks.contact_env import ContactRichEnv
 
 PRESS_FORCE = 10.0  # N, the target normal force

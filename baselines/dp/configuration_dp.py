@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 from typing import ClassVar
 
-from phaforce_bench.policy.base import PolicyConfig
+from phaforce_bench.core.policy.base import PolicyConfig
 
 
 @dataclass
@@ -13,7 +13,7 @@ class DPConfig(PolicyConfig):
     force_hidden: int = 128  # channels of the TCN force encoder (the paper: "lightweight"; not given)
     d_force: int = 256  # d_f of the pooled force embedding f_t^emb (not given in the paper)
     # Predict each chunk step's gripper level (TaskSpec.gripper_levels) with a classification head
-    # instead of taking the diffusion's width channel (phaforce_bench/nn/gripper.py).
+    # instead of taking the diffusion's width channel (phaforce_bench/core/nn/gripper.py).
     gripper_head: bool = False
     profiles: ClassVar[dict] = {
         "cpu": {"force_hidden": 32, "d_force": 64},

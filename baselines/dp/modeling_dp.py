@@ -9,13 +9,13 @@ action space and converted to the env's 8-D absolute action.
 
 import torch
 
-from phaforce_bench.nn.diffusion import DiffusionHead
-from phaforce_bench.nn.force import ForceEncoder
-from phaforce_bench.nn.gripper import GripperLevelHead
-from phaforce_bench.nn.normalizer import planner_normalizer
-from phaforce_bench.nn.vision import make_visual_encoder
-from phaforce_bench.policy.base import Chunk, Policy
-from phaforce_bench.policy.tensors import env_actions, obs_tensors
+from phaforce_bench.core.nn.diffusion import DiffusionHead
+from phaforce_bench.core.nn.force import ForceEncoder
+from phaforce_bench.core.nn.gripper import GripperLevelHead
+from phaforce_bench.core.nn.normalizer import planner_normalizer
+from phaforce_bench.core.nn.vision import make_visual_encoder
+from phaforce_bench.core.policy.base import Chunk, Policy
+from phaforce_bench.core.policy.tensors import env_actions, obs_tensors
 from baselines.dp.configuration_dp import DPConfig
 
 

@@ -18,9 +18,9 @@ import torch
 from baselines.dp.modeling_dp import DiffusionPolicy
 from baselines.rdp.configuration_rdp import RDPConfig
 from baselines.rdp.tokenizer import AsymmetricTokenizer
-from phaforce_bench.nn.normalizer import Normalizer
-from phaforce_bench.policy.base import Chunk, FastOutput, TrainStage
-from phaforce_bench.policy.tensors import env_actions, obs_tensors
+from phaforce_bench.core.nn.normalizer import Normalizer
+from phaforce_bench.core.policy.base import Chunk, FastOutput, TrainStage
+from phaforce_bench.core.policy.tensors import env_actions, obs_tensors
 
 ENCODE_BATCH = 512  # chunks per forward pass when the latent normaliser encodes the dataset
 

@@ -23,8 +23,8 @@ from collections import OrderedDict
 import mujoco
 import numpy as np
 
-from phaforce_bench.checks import check_number, check_range
-from phaforce_bench.geometry import quat_xyzw_to_wxyz, yaw_to_quat
+from phaforce_bench.lib.checks import check_number, check_range
+from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, yaw_to_quat
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
 from robosuite_tasks.drawer.constants import (
     BINDING_COEFF,

@@ -8,18 +8,18 @@ along x, y, roll and pitch. done: hold; `done` is set after HOLD_STEPS.
 
 Compliance is the task's own physical prior: the current phase's teacher (the declaration's, built
 from the same corrective subspace: delta_xi* = alpha w on the phase's channels) is integrated with
-phaforce_bench.fast's ResidualIntegrator and composed onto the nominal pose, exactly as the Fast
+phaforce_bench.core.fast's ResidualIntegrator and composed onto the nominal pose, exactly as the Fast
 corrector's output would be. `compliant=False` gives the stiff expert of the validity check: the
 same plan with no correction, pulling straight along the perceived axis.
 """
 
 import numpy as np
 
-from phaforce_bench.constants import CONTROL_DT
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.fast import ResidualIntegrator
-from phaforce_bench.geometry import quat_conjugate, quat_multiply, quat_slerp, quat_to_axis_angle
-from phaforce_bench.spec import comply_teacher
+from phaforce_bench.lib.constants import CONTROL_DT
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.core.fast import ResidualIntegrator
+from phaforce_bench.lib.geometry import quat_conjugate, quat_multiply, quat_slerp, quat_to_axis_angle
+from phaforce_bench.lib.spec import comply_teacher
 from robosuite_tasks.drawer.constants import (
     CLOSED_TOL,
     DETENT_TRAVEL,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from phaforce_bench.geometry import mat_to_quat
+from phaforce_bench.lib.geometry import mat_to_quat
 
 
 def grasp_quat(yaw):

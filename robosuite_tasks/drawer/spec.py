@@ -5,7 +5,7 @@ x, y, roll, pitch are orthogonal to the pull, where yielding relieves binding. T
 and the validity check are named by reference, imported when used.
 """
 
-from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher
+from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, comply_teacher
 from robosuite_tasks.drawer.constants import HORIZON, OPEN_WIDTH, PULL_SUBSPACE, STIFF_PULL_LABEL, UNLOCK_SUBSPACE
 from robosuite_tasks.drawer.labels import label_drawer
 from robosuite_tasks.drawer.metrics import DRAWER_METRICS, drawer_metrics

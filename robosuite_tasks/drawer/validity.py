@@ -2,7 +2,7 @@
 
 from functools import partial
 
-from phaforce_bench.figures import expert_figures
+from phaforce_bench.core.figures import expert_figures
 from robosuite_tasks.drawer.constants import STIFF_PULL_LABEL
 from robosuite_tasks.drawer.expert import DrawerExpert
 

@@ -9,8 +9,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from phaforce_bench.checks import check_number
-from phaforce_bench.geometry import (
+from phaforce_bench.lib.checks import check_number
+from phaforce_bench.lib.geometry import (
     axis_angle_to_quat,
     quat_multiply,
     quat_to_mat,

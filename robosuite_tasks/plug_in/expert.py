@@ -14,9 +14,9 @@ without force feedback: it shows how far perception alone gets (the tests requir
 
 import numpy as np
 
-from phaforce_bench.constants import CONTROL_DT
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.geometry import (
+from phaforce_bench.lib.constants import CONTROL_DT
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.lib.geometry import (
     axis_angle_to_quat,
     quat_multiply,
     quat_slerp,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from phaforce_bench.geometry import quat_to_mat
+from phaforce_bench.lib.geometry import quat_to_mat
 from robosuite_tasks.plug_in.constants import (
     CONTACT_OFF_N,
     CONTACT_ON_N,

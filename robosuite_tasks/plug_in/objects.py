@@ -3,7 +3,7 @@
 import numpy as np
 from robosuite.models.objects import CompositeObject
 
-from phaforce_bench.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat, quat_xyzw_to_wxyz, yaw_to_quat
+from phaforce_bench.lib.geometry import axis_angle_to_quat, quat_multiply, quat_to_mat, quat_xyzw_to_wxyz, yaw_to_quat
 from robosuite_tasks.plug_in.constants import (
     CHAMFER_THICKNESS,
     CONTACT_SOLIMP,

@@ -8,7 +8,7 @@ about the axis. The env, the expert and the validity check are named by referenc
 
 from dataclasses import replace
 
-from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
+from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
 from robosuite_tasks.plug_in.constants import (
     BLIND_INSERTION_LABEL,
     GRIP_COMMAND_WIDTH,

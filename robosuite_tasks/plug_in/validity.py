@@ -1,6 +1,6 @@
 """Validity check of the plug-in tasks: without force feedback, perception alone rarely seats the plug."""
 
-from phaforce_bench.figures import expert_figures
+from phaforce_bench.core.figures import expert_figures
 from robosuite_tasks.plug_in.constants import BLIND_INSERTION_LABEL
 from robosuite_tasks.plug_in.expert import BlindInsertionExpert
 

@@ -8,9 +8,9 @@ quantity). Phases: pick, approach, wiping, done.
 
 import numpy as np
 
-from phaforce_bench.constants import CONTROL_FREQ
-from phaforce_bench.expert import ScriptedExpert
-from phaforce_bench.geometry import tcp_down_quat
+from phaforce_bench.lib.constants import CONTROL_FREQ
+from phaforce_bench.core.expert import ScriptedExpert
+from phaforce_bench.lib.geometry import tcp_down_quat
 from robosuite_tasks.wiping.constants import (
     CLOSED_WIDTH,
     LIFT_HEIGHT,

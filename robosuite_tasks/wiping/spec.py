@@ -9,7 +9,7 @@ reference, imported when used.
 
 from dataclasses import replace
 
-from phaforce_bench.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
+from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
 from robosuite_tasks.wiping.constants import CLOSED_WIDTH, HORIZON, OOD_BOARD_RAISE, OPEN_WIDTH, WIPING_FZ_TARGET
 from robosuite_tasks.wiping.labels import label_wiping
 from robosuite_tasks.wiping.metrics import WIPING_HISTOGRAMS, WIPING_METRICS, wiping_metrics, wiping_series

@@ -1,7 +1,7 @@
 """Validity check of WipingOOD: ID demonstrations replayed on the raised board, without and with the Fast teacher."""
 
-from phaforce_bench.registry import get_task
-from phaforce_bench.teacher_replay import shift_replay_figures
+from phaforce_bench.core.registry import get_task
+from phaforce_bench.core.teacher_replay import shift_replay_figures
 from robosuite_tasks.wiping.constants import OPEN_LOOP_LABEL, TEACHER_LABEL
 
 

@@ -1,0 +1,74 @@
+"""The `phaforce-bench` command line.
+
+One module of phaforce_bench.app per verb, each with `add_arguments(parser)` and `main(args)`:
+
+    phaforce-bench run       --profile quick|cpu|paper [--out results/<profile>]    the study, resumable
+    phaforce-bench tables    results/cpu/eval [--out DIR]       the paper's tables from evaluation records
+    phaforce-bench leaderboard results/cpu results/quick        results folders ranked in one table
+    phaforce-bench tasks | methods                              what the registry finds
+    phaforce-bench collect   --task usb --episodes 80 --out data/usb.hdf5
+    phaforce-bench train     --method dp --task usb --data data/usb.hdf5 --profile cpu --out runs/dp_usb
+    phaforce-bench eval      --checkpoint runs/dp_usb/policy.pt --task usb --trials 20 --seed 1000
+    phaforce-bench diag NAME --checkpoint ... --task ... --seeds ...   where a policy's rollouts stop, and why
+    phaforce-bench plot | validity | perf | snapshot
+
+Tasks and methods are found by name through the registry (entry points, phaforce_bench/core/registry.py).
+Bad values exit with status 2 and a message naming the option.
+"""
+
+import argparse
+import importlib
+import sys
+
+# verb -> (module of phaforce_bench.app, one line of help), in the order `--help` lists them. Only the module of the
+# verb given is imported (`phaforce-bench --help` and `tasks` start without loading torch).
+VERBS = {
+    "tasks": ("tasks", "print the task declarations: phases and corrective subspaces"),
+    "methods": ("methods", "list the registered methods"),
+    "run": ("run", "the study in one command: collect -> train -> evaluate -> the paper's tables (resumable: rerun "
+                   "the same command to continue)"),
+    "tables": ("tables", "the paper's tables from evaluation records (Markdown, CSV, LaTeX), and the paper's own "
+                         "numbers beside them"),
+    "leaderboard": ("leaderboard", "results folders merged into one table ranked by average success rate"),
+    "collect": ("collect", "scripted-expert demonstrations of a task, labelled, into one HDF5 file"),
+    "train": ("train", "train a method on a collected dataset"),
+    "eval": ("evaluate", "evaluate a checkpoint through the slow-fast executor"),
+    "diag": ("diag", "diagnostics: where a policy's rollouts stop and why (phaforce-bench diag --help lists them)"),
+    "plot": ("plot", "one episode's contact probability, phase belief and F_z (the paper's force figure)"),
+    "validity": ("validity", "benchmark validity: expert success, force being necessary (BENCHMARKS.md)"),
+    "perf": ("perf", "measure simulation, rendering, planning (--plan) or training (--train) speed"),
+    "snapshot": ("snapshot", "save one image from each camera"),
+}
+
+
+def build_parser(verbs=None):
+    """The parser, with the arguments of `verbs` (default: every verb; main() passes only the one it runs)."""
+    parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for verb, (name, text) in VERBS.items():
+        p = sub.add_parser(verb, help=text, description=text)
+        if verbs is None or verb in verbs:
+            module = importlib.import_module(f"phaforce_bench.app.{name}")
+            module.add_arguments(p)
+            p.set_defaults(func=module.main)
+    return parser
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    verb = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(verbs=[verb]).parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, FileNotFoundError, ModuleNotFoundError) as e:
+        # Bad input: say what was wrong, without a traceback from deep inside a library.
+        print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # the system refused (disk full, permissions): say which file and why
+        print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""`phaforce-bench run`: the study in one command, collect -> train -> evaluate -> the paper's tables.
+
+Resumable: rerun the same command to continue (the runner's plan, phaforce_bench/app/runner/plan.py).
+"""
+
+import datetime
+import signal
+import sys
+from pathlib import Path
+
+from phaforce_bench.app.options import COUNT, command_line
+
+
+def add_arguments(p):
+    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce, ~13 min on "
+                                                      "2 cores), cpu (the whole study in state mode, hours) or paper "
+                                                      "(image observations, for a GPU)")
+    p.add_argument("--tasks", nargs="+", help="only these tasks")
+    p.add_argument("--methods", nargs="+", help="only these methods (ablation variants run on their own tasks)")
+    p.add_argument("--trials", type=COUNT, help="evaluation trials per method and task (default: the profile's)")
+    p.add_argument("--workers", type=COUNT, help="jobs at a time, one thread each (default: the profile's)")
+    p.add_argument("--out", help="results folder (default results/<profile>)")
+    p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
+                   help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
+                        "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the jobs, which are done and which would run with their estimates, and run nothing")
+    p.add_argument("--video", action="store_true",
+                   help="also render each evaluation's first trial to <out>/videos/<method>_<task>.mp4 (the three "
+                        "cameras, the labelled and believed phase, F_n)")
+
+
+def main(args):
+    from phaforce_bench.app.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs,
+                                                video_jobs)
+    from phaforce_bench.app.runner.report import (check_results_folder, recorded_durations, update_run_record,
+                                                  write_report)
+    from phaforce_bench.app.runner.scheduler import plan_text, run_jobs
+    from phaforce_bench.lib.io import check_writable
+
+    profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
+    out = Path(args.out or f"results/{profile.name}")
+    check_results_folder(out, profile)
+    jobs = plan_jobs(profile, out)
+    for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
+        jobs += sweep_jobs(profile, out, *parse_sweep(text))
+    if args.video:
+        jobs += video_jobs(profile, out)
+    pairs = evaluations(profile)
+    if args.dry_run:
+        print(plan_text(jobs, recorded_durations(out), profile.workers))
+        return
+    check_writable(out / "run.json", "--out")
+    print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
+          f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
+          f"a time; writing {out}")
+    command = command_line()
+    session = datetime.datetime.now().isoformat(timespec="seconds")
+    history = recorded_durations(out)  # before this session's record joins it: the ETA's durations
+
+    def record_so_far(timing):  # after every job: a killed run still reports the wall time it spent
+        update_run_record(out, profile, command, timing, session)
+
+    # A SIGTERM (the session ending, `kill`) unwinds like Ctrl-C: the scheduler stops its jobs, which leave whole
+    # files only, and the same command continues the run.
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    try:
+        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far, history=history)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    record = update_run_record(out, profile, command, timing, session)
+    text = write_report(out, profile)
+    if text:
+        print("\n" + text)
+    print(f"wall time this session {record['sessions'][-1]['wall_s']:.0f} s, over all sessions "
+          f"{record['total_wall_s']:.0f} s; tables in {out / 'tables'}, record in {out / 'run.json'}")
+    if timing["failed"]:
+        lines = "\n".join(f"  {name}: {why}" for name, why in timing["failed"].items())
+        raise SystemExit(f"phaforce-bench run: {len(timing['failed'])} jobs did not finish:\n{lines}")

@@ -1,0 +1,235 @@
+"""What `phaforce-bench run` does, as a list of jobs: collect -> train (or derive) -> evaluate.
+
+A run profile names the policy training profile, the tasks and methods, the ablation variants and the tasks
+they are evaluated on (the paper's: usb and Wipe-OOD, and Wipe-ID for the wiping table's w/o Fast row), the
+number of demonstrations and trials and the seeds. `plan_jobs` turns it into jobs with their dependencies;
+each job is one `phaforce-bench` command whose output proves it done, so a rerun of the same command skips
+what is finished and the commands themselves resume what was interrupted (collect's shards, train's
+train_state.pt, eval's per-trial progress).
+
+Results folder layout (out/):
+    data/<task>.hdf5                       demonstrations (collect)
+    runs/<method>_<demo task>/policy.pt    trained policies (train, or derive for a variant built from another run)
+    eval/eval_<method>_<task>.jsonl        per-trial records, and .summary.json (eval)
+    videos/<method>_<task>.mp4             the first trial of each evaluation, rendered (run --video)
+    tables/, plots/, logs/, run.json       written by the runner (phaforce_bench.app.runner.report)
+
+A job is keyed by what it computes (its command line: method, profile, task, seeds, counts) and, for training,
+by the resolved config recorded in the run folder's config.json: a folder holding a run of another config is
+refused, not overwritten. The code version is recorded, not keyed: keying on it would redo a days-long study
+after every commit, documentation ones included; records carry it, and `leaderboard` refuses to merge results
+whose task or executor versions differ.
+"""
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from phaforce_bench.core.registry import get_task, method_class
+
+ALL_TASKS = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
+MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
+# The paper's ablation table is on usb and Wipe-OOD; its wiping tables also list w/o Fast on both wiping tasks.
+ABLATIONS = {"phaforce_wo_pb": ("usb", "wipe-ood"), "phaforce_wo_ori": ("usb", "wipe-ood"),
+             "phaforce_wo_fast": ("usb", "wipe-id", "wipe-ood")}
+
+EPISODE_FIGURE_METHODS = ("phaforce",)  # `phaforce-bench plot` needs a contact-aware phase predictor
+
+
+@dataclass(frozen=True)
+class RunProfile:
+    """One named study. tasks x methods are all evaluated; each ablation on its own tasks (within `tasks`)."""
+
+    name: str
+    policy_profile: str  # the training profile (phaforce_bench.core.policy.PROFILES)
+    tasks: tuple = ALL_TASKS
+    methods: tuple = MAIN_METHODS
+    ablations: dict = field(default_factory=lambda: dict(ABLATIONS))
+    demos: int = 80  # per demonstration task (the paper's 80)
+    trials: int = 20  # per (method, task) (the paper's 20)
+    demo_seed: int = 0  # demonstration i uses demo_seed + i
+    eval_seed: int = 1000  # trial i uses eval_seed + i: disjoint from the demonstrations' seeds
+    workers: int = 2  # jobs at a time, one torch thread each
+    obs_mode: str = "state"
+    description: str = ""
+
+
+RUN_PROFILES = {
+    # The newcomer's first run (<= 20 min on 2 cores): charger demonstrations -> DP and PhaForce (the quick training
+    # profile) -> 20 charger trials. PhaForce w/o Fast costs no training (PhaForce's own networks without the
+    # corrector) and isolates what the force corrector does. Not wiping: within this budget no policy reaches the
+    # wiping phase of Wipe-ID (measured: BENCHMARKS.md, "The quick run"); `--tasks wipe-id wipe-ood` runs it anyway.
+    "quick": RunProfile("quick", "quick", tasks=("charger",), methods=("dp", "phaforce"),
+                        ablations={"phaforce_wo_fast": ("charger", "usb", "wipe-id", "wipe-ood")},
+                        description="charger demos -> DP vs PhaForce (and PhaForce w/o Fast) on charger"),
+    # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
+    "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations"),
+    # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
+    "paper": RunProfile("paper", "paper", workers=1, obs_mode="image", description="the paper's configuration"),
+}
+
+
+@dataclass
+class Job:
+    """One phaforce-bench command of the run. `done` is the file whose existence proves it finished."""
+
+    kind: str  # collect | train | derive | eval | plot
+    name: str  # e.g. "train phaforce on usb"
+    argv: list  # the command's arguments after `phaforce-bench` (derive: a python -m module)
+    done: Path
+    needs: tuple = ()  # names of the jobs it waits for
+    task: str = ""
+    method: str = ""
+    slots: int = 1  # worker slots it takes: its own processes (collect spawns one episode worker per slot)
+
+
+def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None):
+    """The run profile `name` with the command line's narrowing (--tasks, --methods) and counts applied."""
+    if name not in RUN_PROFILES:
+        raise ValueError(f"--profile {name!r}: expected one of {sorted(RUN_PROFILES)}")
+    profile = RUN_PROFILES[name]
+    for t in tasks or ():
+        get_task(t)  # an unknown name lists the valid ones
+    for m in methods or ():
+        method_class(m)
+    changes = {}
+    if tasks:
+        changes["tasks"] = tuple(tasks)
+    if methods:  # named methods: the main ones among them everywhere, the ablations among them on their tasks
+        changes["methods"] = tuple(m for m in methods if m not in ABLATIONS)
+        changes["ablations"] = {m: ts for m, ts in ABLATIONS.items() if m in methods}
+    if trials is not None:
+        changes["trials"] = trials
+    if workers is not None:
+        changes["workers"] = workers
+    return replace(profile, **changes)
+
+
+def evaluations(profile):
+    """(method, task) pairs the profile evaluates, main methods first, in task order."""
+    pairs = [(m, t) for m in profile.methods for t in profile.tasks]
+    pairs += [(m, t) for m, ts in profile.ablations.items() for t in profile.tasks if t in ts]
+    return pairs
+
+
+def plan_jobs(profile, out):
+    """The jobs of a run into `out`, in an order that respects their dependencies."""
+    out = Path(out)
+    jobs, seen = [], set()
+
+    def add(job):
+        if job.name not in seen:
+            seen.add(job.name)
+            jobs.append(job)
+        return job.name
+
+    for method, task in evaluations(profile):
+        demo = get_task(task).demo_task
+        data = out / "data" / f"{demo}.hdf5"
+        # Collecting takes every slot with that many episode workers: the first job of a run has the machine to
+        # itself, and a dataset does not depend on how many workers collected it (episode i has seed S + i).
+        collect = add(Job("collect", f"collect {demo}", ["collect", "--task", demo, "--episodes", str(profile.demos),
+                                                          "--obs", profile.obs_mode, "--seed", str(profile.demo_seed),
+                                                          "--workers", str(profile.workers), "--out", str(data)],
+                          done=data.with_name(f"{data.name}.done"), task=demo, slots=profile.workers))
+        run = out / "runs" / f"{method}_{demo}"
+        cls = method_class(method)
+        source = getattr(cls, "derived_from", None)
+        if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
+            source_run = out / "runs" / f"{source}_{demo}"
+            src = add(Job("train", _fit_job_name(source, demo), _train_argv(source, demo, data, profile, source_run),
+                          done=source_run / "done", needs=(collect,), task=demo, method=source))
+            fit = add(Job("derive", _fit_job_name(method, demo),
+                          ["-m", "phaforce_bench.app.runner.derive", method, str(source_run), str(run)],
+                          done=run / "done", needs=(src,), task=demo, method=method))
+        else:
+            fit = add(Job("train", _fit_job_name(method, demo), _train_argv(method, demo, data, profile, run),
+                          done=run / "done", needs=(collect,), task=demo, method=method))
+        add(_eval_job("eval", f"eval {method} on {task}", out, method, task, profile.trials, profile.eval_seed,
+                      out / "eval" / f"eval_{method}_{task}.jsonl", "--resume"))
+        if method in EPISODE_FIGURE_METHODS:  # the paper's contact / phase / F_z figure, on the first trial's seed
+            add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(run / "policy.pt"), "--task", task,
+                                                         "--seed", str(profile.eval_seed), "--out",
+                                                         str(out / "plots" / f"episode_{method}_{task}.png")],
+                    done=run / f"episode_{task}.done", needs=(fit,), task=task, method=method))
+    # Every collection first: each takes all the slots, so none waits behind trainings that hold one.
+    return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
+
+
+EXECUTOR_SWEEPS = {"latency_steps": "--latency"}  # sweepable executor settings -> their eval option
+
+
+def parse_sweep(text):
+    """"board_raise=0,0.01,0.02" -> ("board_raise", (0.0, 0.01, 0.02)); a clear error otherwise."""
+    name, sep, values = text.partition("=")
+    try:
+        parsed = tuple(float(v) for v in values.split(",")) if sep and name else ()
+    except ValueError:
+        parsed = ()
+    if not parsed:
+        raise ValueError(f"--sweep {text!r}: expected PARAM=V1,V2,... with numbers (e.g. board_raise=0,0.01,0.02)")
+    if name in EXECUTOR_SWEEPS:
+        parsed = tuple(int(v) for v in parsed)
+    return name, parsed
+
+
+def sweep_tasks(profile, param):
+    """The profile's tasks a sweep of `param` runs on: every task for an executor setting, else each task whose
+    environment takes the parameter, except a shifted copy of another (a task with train_task set, e.g.
+    Wipe-OOD: the board_raise sweep on Wipe-ID passes through its point)."""
+    if param in EXECUTOR_SWEEPS:
+        return list(profile.tasks)
+    tasks = [t for t in profile.tasks if param in get_task(t).env_parameters() and not get_task(t).train_task]
+    if not tasks:
+        raise ValueError(f"--sweep {param}: no task of the run takes it (tasks {list(profile.tasks)}); executor "
+                         f"settings: {sorted(EXECUTOR_SWEEPS)}, or a parameter of a task's environment "
+                         f"(`phaforce-bench tasks` names the environments)")
+    return tasks
+
+
+def sweep_jobs(profile, out, param, values):
+    """Eval jobs of every (method, task) of the run at each value of `param`, on the run's trained policies:
+    out/sweeps/<param>=<value>/eval_<method>_<task>.jsonl."""
+    jobs, tasks = [], sweep_tasks(profile, param)
+    for method, task in evaluations(profile):
+        if task not in tasks:
+            continue
+        for value in values:
+            option = [EXECUTOR_SWEEPS[param], str(value)] if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
+            jobs.append(_eval_job("eval", f"eval {method} on {task} at {param}={value:g}", out, method, task,
+                                  profile.trials, profile.eval_seed,
+                                  Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl",
+                                  "--resume", *option))
+    return jobs
+
+
+def video_jobs(profile, out):
+    """One job per (method, task) evaluation of the run: its first trial again (the same seed, so the same
+    episode: rendering changes no physics), recorded as out/videos/<method>_<task>.mp4 from the three cameras with
+    the labelled and believed phase and F_n drawn under them; the trial's own record beside it."""
+    videos = Path(out) / "videos"
+    return [_eval_job("video", f"video {method} on {task}", out, method, task, 1, profile.eval_seed,
+                      videos / f"eval_{method}_{task}.jsonl", "--video", str(videos / f"{method}_{task}.mp4"))
+            for method, task in evaluations(profile)]
+
+
+def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options):
+    """A `phaforce-bench eval` job of the run's policy for (method, task) into `jsonl`; done once its summary
+    exists; it waits for the job that makes the policy."""
+    demo = get_task(task).demo_task
+    jsonl = Path(jsonl)
+    return Job(kind, name, ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"),
+                            "--task", task, "--trials", str(trials), "--seed", str(seed), "--out", str(jsonl),
+                            *options],
+               done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")),
+               needs=(_fit_job_name(method, demo),), task=task, method=method)
+
+
+def _fit_job_name(method, demo_task):
+    """The job that makes `method`'s policy for `demo_task`: its training run, or its derivation (derived_from)."""
+    verb = "derive" if getattr(method_class(method), "derived_from", None) else "train"
+    return f"{verb} {method} on {demo_task}"
+
+
+def _train_argv(method, task, data, profile, run):
+    return ["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
+            "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"]

@@ -1,0 +1,154 @@
+"""What a finished (or partly finished) run leaves beside its data: the tables and the run's record.
+
+    out/tables/<table>.md|.csv|.tex   the paper's tables from the run's eval records, and the paper's own beside
+    out/plots/success_rates.png       SR bars with their Wilson intervals, per task and method
+    out/plots/normal_force_<task>.png F_n distributions while wiping, per method (Wipe-ID, Wipe-OOD)
+    out/plots/episode_phaforce_<task>.png  PhaForce's contact probability, phase belief and F_z over one trial
+                                      (a `plot` job of the plan, not written here)
+    out/tables/sweep_<param>_<task>.*, out/plots/sweep_<param>_<task>.png   the curves of `--sweep` runs
+    out/configs/<run>.json            each trained policy's resolved config (runs/ itself holds checkpoints: not
+                                      for committing)
+    out/summary.md                    all tables in one Markdown file, the simulation's first
+    out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
+"""
+
+import dataclasses
+import datetime
+import json
+from pathlib import Path
+
+from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
+from phaforce_bench.lib.machine import machine_description
+from phaforce_bench.reporting.plots import plot_force_histograms, plot_success_rates, plot_sweep
+from phaforce_bench.reporting.tables import (RecordError, all_rows, all_tables, load_outcomes, load_summaries, main_table,
+                                   sweep_table, to_markdown, write_tables)
+from phaforce_bench.lib.version import code_version, recorded_version
+
+
+# What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
+# differ: narrowing a run adds to or reuses the same folder).
+PROFILE_KEYS = ("policy_profile", "demos", "trials", "demo_seed", "eval_seed", "obs_mode")
+
+
+def check_results_folder(out, profile):
+    """Refuse to continue a results folder whose finished work another profile or another version of the tasks or
+    the executor wrote: its jobs would be skipped as done and their numbers mixed with this run's."""
+    out = Path(out)
+    path = out / "run.json"
+    if path.exists():
+        try:
+            recorded = json.loads(path.read_text())["profile"]
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
+            raise ValueError(f"{path}: not a readable run record ({e}); move the folder aside or use another --out") \
+                from None
+        for key in PROFILE_KEYS:
+            if key in recorded and recorded[key] != getattr(profile, key):
+                raise ValueError(f"{out}: written with {key} = {recorded[key]!r} (profile {recorded.get('name')!r}), "
+                                 f"this run has {getattr(profile, key)!r}: use another --out")
+    from phaforce_bench.core.executor import EXECUTOR_VERSION
+    from phaforce_bench.core.registry import get_task
+
+    for summary in sorted(out.glob("eval/eval_*.summary.json")) + sorted(out.glob("sweeps/*/eval_*.summary.json")):
+        try:
+            run = json.loads(summary.read_text())["run"]
+        except (OSError, json.JSONDecodeError, KeyError) as e:
+            raise ValueError(f"{summary}: not a readable eval summary ({e}); delete it to evaluate again") from None
+        if "task_version" not in run:  # before records carried it: nothing says which task it evaluated
+            raise ValueError(f"{summary}: no task_version in its run record: its trials are not comparable with new "
+                             f"ones; move {out} aside or use another --out")
+        for key, now in (("task_version", get_task(run["task"]).version), ("executor_version", EXECUTOR_VERSION)):
+            if recorded_version(run, key) != str(now):
+                raise ValueError(f"{summary}: evaluated with {key} {recorded_version(run, key)}, this code has {now}: "
+                                 f"its trials are not comparable with new ones; move {out} aside or use another --out")
+
+
+def recorded_durations(out):
+    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none)."""
+    path = Path(out) / "run.json"
+    if not path.exists():
+        return {}
+    sessions = json.loads(path.read_text()).get("sessions", [])
+    return {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
+            if name not in session.get("failed", {})}
+
+
+def update_run_record(out, profile, command, timing, session=None):
+    """Fold this session's timing into out/run.json (a run may take several sessions: each is kept; a record
+    written again by the same session, named by `session`, replaces its entry)."""
+    path = Path(out) / "run.json"
+    record = json.loads(path.read_text()) if path.exists() else {"sessions": []}
+    if session and record["sessions"] and record["sessions"][-1].get("session") == session:
+        record["sessions"].pop()
+    record.update(command=command, profile=dataclasses.asdict(profile), code_version=code_version(),
+                  machine=machine_description(), seeds={"demonstrations": f"{profile.demo_seed} + i",
+                                                        "trials": f"{profile.eval_seed} + i"})
+    record["sessions"].append({"session": session, "date": datetime.date.today().isoformat(),
+                               "code_version": code_version(), "machine": machine_description(),
+                               "wall_s": round(timing["wall_s"], 1), "jobs_run": len(timing["finished"]),
+                               "jobs_skipped": len(timing["skipped"]), "failed": timing["failed"],
+                               "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()}})
+    record["total_wall_s"] = round(sum(s["wall_s"] for s in record["sessions"]), 1)
+    atomic_write_json(path, record)
+    return record
+
+
+def _checkpoint_sha(summary_file):
+    return json.loads(Path(summary_file).read_text()).get("run", {}).get("checkpoint_sha256")
+
+
+def sweep_tables(out, profile):
+    """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/, from the sweep records of
+    policies that out/eval evaluated (the same checkpoint file): a sweep of policies since retrained, e.g. one
+    committed beside a fresh clone's new training, is left out rather than mixed in."""
+    current = {_checkpoint_sha(f) for f in Path(out, "eval").glob("eval_*.summary.json")}
+    points = {}  # param -> value -> summaries
+    for folder in sorted(Path(out, "sweeps").glob("*=*")):
+        param, _, value = folder.name.partition("=")
+        files = [f for f in sorted(folder.glob("eval_*.summary.json")) if _checkpoint_sha(f) in current]
+        if files:
+            points.setdefault(param, {})[float(value)] = load_summaries(files)
+    tables = []
+    for param, by_value in points.items():
+        tasks = sorted({t for summaries in by_value.values() for tasks in summaries.values() for t in tasks})
+        tables += [(param, sweep_table(by_value, param, t)) for t in tasks]
+    return tables
+
+
+def copy_configs(out):
+    """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs beside the tables."""
+    for config in sorted(Path(out).glob("runs/*/config.json")):
+        atomic_write_text(Path(out) / "configs" / f"{config.parent.name}.json", config.read_text())
+
+
+def write_report(out, profile):
+    """Tables and summary.md from out/eval's records; returns the summary's Markdown ("" without records)."""
+    out = Path(out)
+    copy_configs(out)
+    files = sorted((out / "eval").glob("eval_*.summary.json"))
+    if not files:
+        return ""
+    try:
+        summaries, outcomes = load_summaries(files), load_outcomes(files)
+        ours, paper = all_tables(summaries, profile.policy_profile, outcomes)
+    except RecordError as e:
+        raise ValueError(f"{out}: {e}") from None
+    write_tables(ours + paper, out / "tables")
+    (out / "plots").mkdir(exist_ok=True)
+    evaluated = {m for m, p in summaries if p == profile.policy_profile}  # the SR bars: every method evaluated
+    plot_success_rates(main_table(summaries, profile.policy_profile,
+                                  methods=[m for m in all_rows(evaluated) if m in evaluated]),
+                       out / "plots" / "success_rates.png")
+    for task in ("wipe-id", "wipe-ood"):
+        by_method = {m: tasks[task] for (m, p), tasks in summaries.items() if task in tasks and p == profile.policy_profile}
+        if any("histograms" in r for r in by_method.values()):
+            plot_force_histograms(by_method, task, out / "plots" / f"normal_force_{task}.png")
+    parts = [f"# phaforce-bench run, profile `{profile.name}`\n", "## This benchmark (simulation)\n"]
+    parts += [f"{t.caption}\n\n{to_markdown(t)}\n" for t in ours]
+    parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]
+    for param, table in sweep_tables(out, profile):
+        write_tables([table], out / "tables")
+        plot_sweep(table, param, out / "plots" / f"{table.name}.png")
+        parts += [f"## Sweep: {table.caption}\n\n{to_markdown(table)}\n"]
+    text = "\n".join(parts)
+    atomic_write_text(out / "summary.md", text)
+    return text

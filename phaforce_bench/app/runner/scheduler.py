@@ -1,0 +1,179 @@
+"""Runs a plan's jobs as `phaforce-bench` subprocesses, `workers` at a time, each with one torch thread.
+
+One thread per job: two processes that each spin two OpenMP threads on two cores slow each other by tens of
+times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
+would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs
+that need it are skipped, the rest go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
+Killing the runner terminates its jobs; their commands write whole files only (write, then rename), so the
+rerun continues from what they left.
+"""
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+POLL_S = 0.5
+# Rough durations (s) of a job of each kind before any of its kind has been timed on this machine, for the first ETA.
+FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0,
+                 "video": 120.0}
+
+
+def job_env():
+    env = dict(os.environ)
+    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    env.setdefault("MUJOCO_GL", "egl")
+    return env
+
+
+def command(job):
+    """The job's argv: `python -m phaforce_bench ...`, or a `-m module ...` job as given."""
+    args = list(job.argv)
+    return [sys.executable] + (args if args[0] == "-m" else ["-m", "phaforce_bench"] + args)
+
+
+def launch(job, logfile):
+    """Start `job` as a subprocess writing to `logfile`, with one torch thread (job_env): the runner's launcher, which
+    tests wrap. Its environment matters for reproducibility: a training with two threads sums in another order and
+    ends with other weights, so a run resumed with a different thread count would not match a straight one."""
+    return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT, env=job_env())
+
+
+def _log_path(out, job):
+    return Path(out) / "logs" / (job.name.replace(" ", "_") + ".log")
+
+
+def _fmt(seconds):
+    seconds = int(max(seconds, 0))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class Progress:
+    """Stage, job and an ETA. A job's estimate is the mean duration of the finished jobs of its kind and method
+    (a PhaForce training takes twice a DP one), else of its kind, else a first guess; `history` (job name ->
+    seconds, the jobs an earlier session of the same run finished: run.json) counts as finished, so a resumed
+    run's first ETA comes from this machine's durations."""
+
+    def __init__(self, jobs, workers, log, history=None):
+        self.workers, self.log = workers, log
+        self.seen = {}  # (kind, method) -> [durations]
+        by_name = {j.name: j for j in jobs}
+        for name, seconds in (history or {}).items():
+            if name in by_name:
+                self.add(by_name[name], seconds)
+
+    def add(self, job, seconds):
+        self.seen.setdefault((job.kind, job.method), []).append(seconds)
+
+    def estimate(self, job):
+        times = self.seen.get((job.kind, job.method)) or [t for (kind, _), ts in self.seen.items() if kind == job.kind
+                                                          for t in ts]
+        return sum(times) / len(times) if times else FIRST_GUESS_S.get(job.kind, 60.0)
+
+    def eta(self, pending, running, now):
+        left = sum(self.estimate(j) for j in pending)
+        left += sum(max(self.estimate(j) - (now - start), 0.0) for j, start in running)
+        return left / max(1, min(self.workers, len(pending) + len(running)))
+
+    def event(self, what, job, done, total, pending, running, now):
+        self.log(f"[{job.kind}] {job.name}: {what} ({done}/{total} jobs done, {len(running)} running; "
+                 f"ETA {_fmt(self.eta(pending, running, now))})")
+
+
+def up_to_date(jobs):
+    """Names of the jobs a run skips: its output exists and so do those of everything it needs (make's rule: a job
+    whose prerequisite runs again, e.g. a training of a fresh clone beside committed evaluations, runs again too).
+    `jobs` in dependency order."""
+    skipped = set()
+    for job in jobs:
+        if job.done.exists() and all(n in skipped for n in job.needs):
+            skipped.add(job.name)
+    return skipped
+
+
+def plan_text(jobs, history=None, workers=2):
+    """What a run would do, without doing it: each job, whether it is done or would run and its estimate (the
+    ETA's), and the total."""
+    skipped = up_to_date(jobs)
+    progress = Progress(jobs, workers, log=None, history=history)
+    todo = [j for j in jobs if j.name not in skipped]
+    lines = [f"{'done' if j.name in skipped else 'to run':7s} {j.name}"
+             + ("" if j.name in skipped else f"  (~{_fmt(progress.estimate(j))})") for j in jobs]
+    lines.append(f"{len(skipped)} of {len(jobs)} jobs done, {len(todo)} to run: ETA "
+                 f"{_fmt(progress.eta(todo, [], 0.0))} at {workers} at a time")
+    return "\n".join(lines)
+
+
+def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None):
+    """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
+    (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
+    on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
+    s, timed by earlier sessions) informs the ETA."""
+    started_at = time.monotonic()
+    names = {j.name for j in jobs}
+    for job in jobs:
+        unknown = [n for n in job.needs if n not in names]
+        if unknown:
+            raise ValueError(f"job {job.name!r} needs {unknown}, which the plan does not hold")
+    skipped = up_to_date(jobs)
+    finished, failed, durations = set(skipped), {}, {}
+    pending = [j for j in jobs if j.name not in skipped]
+    running = {}  # name -> (job, process, start, logfile)
+    progress = Progress(jobs, workers, log, history)
+
+    def so_far():
+        return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),
+                "durations": dict(durations), "wall_s": time.monotonic() - started_at}
+
+    if skipped:
+        log(f"{len(skipped)} of {len(jobs)} jobs already done (their outputs exist): skipped")
+    try:
+        while pending or running:
+            now = time.monotonic()
+            for job in list(pending):
+                blocked = [n for n in job.needs if n in failed]
+                if blocked:
+                    pending.remove(job)
+                    failed[job.name] = f"not run: it needs {blocked[0]!r}, which failed"
+                    continue
+                used = sum(j.slots for j, _, _, _ in running.values())
+                if used + min(job.slots, workers) <= workers and all(n in finished for n in job.needs):
+                    pending.remove(job)
+                    path = _log_path(out, job)
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    logfile = path.open("a")
+                    running[job.name] = (job, launch(job, logfile), now, logfile)
+                    progress.event("started", job, len(finished) - len(skipped), len(jobs) - len(skipped), pending,
+                                   [(j, s) for j, _, s, _ in running.values()], now)
+            for name, (job, proc, start, logfile) in list(running.items()):
+                code = proc.poll()
+                if code is None:
+                    continue
+                logfile.close()
+                del running[name]
+                durations[name] = time.monotonic() - start
+                if code == 0:
+                    job.done.parent.mkdir(parents=True, exist_ok=True)
+                    job.done.touch()
+                    finished.add(name)
+                    progress.add(job, durations[name])
+                    what = f"done in {_fmt(durations[name])}"
+                else:
+                    failed[name] = f"exit status {code}; see {_log_path(out, job)}"
+                    what = f"FAILED ({failed[name]})"
+                progress.event(what, job, len(finished) - len(skipped), len(jobs) - len(skipped), pending,
+                               [(j, s) for j, _, s, _ in running.values()], time.monotonic())
+                if on_change:
+                    on_change(so_far())
+            if running:
+                time.sleep(POLL_S)
+    except BaseException:
+        for job, proc, _, logfile in running.values():  # interrupted: stop the jobs; they left whole files only
+            proc.terminate()
+            proc.wait()
+            logfile.close()
+        if on_change:  # the session's record keeps its wall time up to the interruption
+            on_change(so_far())
+        raise
+    return so_far()

@@ -1,0 +1,23 @@
+"""`phaforce-bench tables`: the paper's tables from evaluation records, and the paper's own numbers beside them."""
+
+
+def add_arguments(p):
+    p.add_argument("results", nargs="+", help="eval *.summary.json files, or folders holding eval_*.summary.json")
+    p.add_argument("--profile", help="the profile to tabulate where the records hold several")
+    p.add_argument("--out", help="also write <table>.md / .csv / .tex into this folder")
+
+
+def main(args):
+    from phaforce_bench.reporting.tables import (all_tables, load_outcomes, load_summaries, summary_files,
+                                                 to_markdown, write_tables)
+
+    files = summary_files(args.results)
+    ours, paper = all_tables(load_summaries(files), args.profile, load_outcomes(files))
+    if args.out:
+        write_tables(ours + paper, args.out)
+    for heading, tables in (("This benchmark (simulation)", ours), ("The paper (real robot), for comparison", paper)):
+        print(f"## {heading}\n")
+        for table in tables:
+            print(f"{table.caption}\n\n{to_markdown(table)}\n")
+    if args.out:
+        print(f"wrote {len(ours) + len(paper)} tables (.md, .csv, .tex) to {args.out}")

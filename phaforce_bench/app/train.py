@@ -1,0 +1,93 @@
+"""`phaforce-bench train` (application layer): a method, a dataset file and a profile -> a trained run folder.
+
+The loop itself (stages, EMA, schedule, resumable state, log) is the library's phaforce_bench.core.training;
+this module assembles one run: the method's config under a profile, the 90 / 10 demo split, the
+datasets with the fields the method asks for, the normaliser, the task the policy is for.
+"""
+
+from phaforce_bench.core.training import train
+from phaforce_bench.core.training.rng import seed_everything
+
+
+def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
+                 log=print):
+    """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
+
+    The demonstrations are split 90 / 10 into training and validation (seeded by the config), the
+    normaliser is fitted on the training split, and `train` runs. overrides: config fields set on top
+    of the profile (e.g. {"train_steps": 800}). task: a registered task name or TaskSpec; the
+    dataset must be of that task's demonstration task (`TaskSpec.demo_task`: wipe-ood trains on
+    wipe-id demonstrations; default: the task the file records). Returns (policy, summary).
+    """
+    from phaforce_bench.core.data import SequenceDataset, split_demos
+    from phaforce_bench.core.dataset import read_metadata
+    from phaforce_bench.core.policy import apply_profile
+    from phaforce_bench.core.registry import get_task, method_class
+    from phaforce_bench.lib.spec import TaskSpec
+
+    cls = method_class(method)
+    config = apply_profile(cls.config_class(), profile)
+    if overrides:
+        config = type(config).from_dict({**config.to_dict(), **overrides})
+    task = read_metadata(data)["task"] if task is None else task
+    spec = task if isinstance(task, TaskSpec) else get_task(task)
+    demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)
+    train_demos, val_demos = split_demos(data, val_fraction=0.1, seed=config.seed)
+    levels = None
+    if config.gripper_command == "levels":
+        if not demo_spec.gripper_levels:
+            raise ValueError(f"gripper_command='levels' needs the task's gripper levels; {demo_spec.name!r} declares "
+                             f"none (TaskSpec.gripper_levels)")
+        levels = demo_spec.gripper_levels
+    kw = dict(task=demo_spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
+              horizon=config.horizon, wrench_window=config.wrench_window, gripper_obs=config.gripper_obs,
+              gripper_levels=levels, **cls.dataset_options(config))
+    train_data = SequenceDataset(data, demos=train_demos, **kw)
+    val_data = SequenceDataset(data, demos=val_demos, **kw) if val_demos else None
+    # The initial weights come from config.seed: torch seeds its default generator randomly at start-up,
+    # so without this two runs of the same command trained different networks.
+    seed_everything(config.seed)
+    policy = cls(config, train_data.shapes(), spec)
+    policy.fit_normalizer(train_data.stats())
+    meta = {"profile": profile, "task": spec.name, "train_task": demo_spec.name, "data": str(data)}
+    summary = train(policy, train_data, out_dir, val_data=val_data, resume=resume, progress=progress, log=log,
+                    meta=meta)
+    return policy, {**summary, "method": method, "profile": profile, "task": spec.name, "train_task": demo_spec.name}
+
+
+# ---------------------------------------------------------------- `phaforce-bench train`
+def add_arguments(p):
+    from phaforce_bench.app.options import COUNT, add_import_option, config_override
+
+    p.add_argument("--method", required=True, help="a registered method (phaforce-bench methods lists them)")
+    p.add_argument("--task", required=True)
+    p.add_argument("--data", required=True, help="dataset from phaforce-bench collect")
+    p.add_argument("--profile", default="cpu", help="smoke, quick, cpu or paper")
+    p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
+    p.add_argument("--steps", type=COUNT, help="override the profile's training steps")
+    p.add_argument("--obs", choices=("state", "image"), help="override the profile's observation mode")
+    p.add_argument("--set", action="append", default=[], type=config_override, metavar="KEY=VALUE",
+                   help="override one config field on top of the profile (VALUE as JSON, else a string), "
+                        "e.g. --set gripper_obs=none --set train_steps=3000")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
+    p.add_argument("--resume-if-present", action="store_true",
+                   help="continue the run in --out if there is one, else start it (the runner's form); a finished "
+                        "run is left as it is")
+    add_import_option(p)
+
+
+def main(args):
+    import json
+    from pathlib import Path
+
+    from phaforce_bench.app.options import run_imports
+    from phaforce_bench.lib.io import check_writable
+
+    check_writable(Path(args.out) / "policy.pt", "--out")
+    run_imports(args)
+    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
+    overrides.update(dict(args.set))
+    resume = args.resume or (args.resume_if_present and (Path(args.out) / "train_state.pt").exists())
+    _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
+                              overrides=overrides, resume=resume)
+    print(json.dumps(summary))

@@ -1,0 +1,85 @@
+"""`phaforce-bench leaderboard results/*/`: results folders merged into one ranked table.
+
+One row per method and config (method, profile, config hash), ranked by the average success rate over the tasks
+it was evaluated on, ties broken by the mean wiping score; each row names its profile, config hash and code
+version(s). Runs are merged only where they measure the same thing: a task's version (TaskSpec.version) and the
+executor's version must agree across every record, or the merge is refused with the folders that differ.
+A method registered from outside the package (an entry point or register_method) is a row like any other.
+"""
+
+import json
+from pathlib import Path
+
+from phaforce_bench.reporting.tables import MISSING, TASKS, RecordError, Table, method_label, summary_files
+from phaforce_bench.lib.version import recorded_version
+
+WIPING_TASKS = ("wipe-id", "wipe-ood")
+
+
+def _records(folders):
+    out = []
+    for folder in folders:
+        folder = Path(folder)
+        where = [folder / "eval"] if (folder / "eval").is_dir() else [folder]
+        for path in summary_files(where):
+            record = json.loads(path.read_text())
+            if "run" not in record or "results" not in record:
+                raise RecordError(f"{path}: no run record: re-run the evaluation")
+            out.append((path, record["run"], record["results"]))
+    return out
+
+
+def _check_versions(records):
+    """The same version of each task and of the executor everywhere (executor_version 1: records before it existed)."""
+    for key, label in (("task_version", "task"), ("executor_version", "executor")):
+        seen = {}
+        for path, run, _ in records:
+            what = run["task"] if key == "task_version" else "executor"
+            version = recorded_version(run, key)
+            first = seen.setdefault(what, (version, path))
+            if first[0] != version:
+                raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
+                                  f"{version} in {path}; results of different versions do not compare")
+
+
+def leaderboard(folders):
+    """The ranked Table of the records in `folders` (results folders of `run`, or folders of eval summaries)."""
+    records = _records(folders)
+    _check_versions(records)
+    rows = {}
+    for path, run, results in records:
+        key = (run["method"], run.get("profile") or "?", run.get("config_hash") or "?")
+        row = rows.setdefault(key, {"tasks": {}, "code": set(), "folders": set()})
+        if run["task"] in row["tasks"]:
+            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}, config {key[2]}) on {run['task']}")
+        row["tasks"][run["task"]] = results
+        row["code"].add(run.get("code_version") or "?")
+        row["folders"].add(str(path.parent))
+    ranked = []
+    for (method, profile, config), row in rows.items():
+        rates = [100 * r["successes"] / r["trials"] for r in row["tasks"].values()]
+        scores = [row["tasks"][t]["metrics"].get("wiping_score") for t in WIPING_TASKS if t in row["tasks"]]
+        scores = [s for s in scores if s is not None]
+        ranked.append((sum(rates) / len(rates), sum(scores) / len(scores) if scores else float("-inf"), method,
+                       profile, config, row))
+    # A row evaluated on more tasks ranks first: an average over one task (e.g. a quick run's charger) does not
+    # outrank a whole study's average over five harder ones.
+    ranked.sort(key=lambda r: (-len(r[5]["tasks"]), -r[0], -r[1], r[2]))
+    present = {t for row in rows.values() for t in row["tasks"]}
+    tasks = [t for t in TASKS if t in present] + sorted(present - set(TASKS))  # the paper's, then anyone's own
+    table = Table("leaderboard", "Methods ranked by the number of tasks evaluated, then the average success rate over "
+                  "them (ties: mean wiping score); SR in % of the trials.",
+                  ["#", "Method", "Profile", "Config", "Code", "Tasks"] + tasks + ["Avg SR", "Wiping score"],
+                  csv_columns=["rank", "method", "profile", "config_hash", "code_versions", "tasks"]
+                  + [f"{t}_sr" for t in tasks] + ["avg_sr", "wiping_score"])
+    for rank, (avg, score, method, profile, config, row) in enumerate(ranked, 1):
+        srs = {t: 100 * r["successes"] / r["trials"] for t, r in row["tasks"].items()}
+        code = ", ".join(sorted(row["code"]))
+        has_score = score != float("-inf")
+        table.add([str(rank), method_label(method), profile, config, code, str(len(srs))]
+                  + [f"{srs[t]:.0f}" if t in srs else MISSING for t in tasks]
+                  + [f"{avg:.1f}", f"{score:.2f}" if has_score else MISSING],
+                  {"rank": rank, "method": method, "profile": profile, "config_hash": config, "code_versions": code,
+                   "tasks": len(srs), **{f"{t}_sr": srs.get(t) for t in tasks}, "avg_sr": avg,
+                   "wiping_score": score if has_score else None})
+    return table

@@ -1,0 +1,483 @@
+"""The paper's tables built from evaluation records, in Markdown, CSV and LaTeX (booktabs).
+
+    summaries = load_summaries(Path("results").glob("eval_*.summary.json"))
+    table = main_table(summaries)                # Table "main": SR per task and the average
+    print(to_markdown(table)); to_csv(table); to_latex(table)
+    wiping_table(summaries, "wipe-ood"), ablation_table(summaries)
+    paper_main_table(), paper_wiping_table("wipe-ood"), paper_ablation_table()   # the paper's, laid out alike
+
+Every cell comes from a summary's record (`phaforce-bench eval`'s <name>.summary.json: the run record names the
+method, profile and task); the paper's numbers (phaforce_bench.reporting.paper_results) are separate tables, never mixed in.
+Success-rate cells carry the 95 % Wilson interval in Markdown and CSV (20 trials make them wide); LaTeX, like the
+paper, prints the rate alone.
+"""
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from phaforce_bench.reporting import paper_results
+from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
+
+TASKS = paper_results.TASK_COLUMNS
+TASK_LABELS = {"charger": "Charger", "usb": "USB", "drawer": "Drawer", "wipe-id": "Wipe-ID", "wipe-ood": "Wipe-OOD"}
+METHOD_LABELS = {"dp": "DP", "dp_force": "DP (force-concat)", "rdp": "RDP", "phaforce": "PhaForce",
+                 "phaforce_wo_pb": "PhaForce (w/o PB)", "phaforce_wo_ori": "PhaForce (w/o ORI)",
+                 "phaforce_wo_fast": "PhaForce (w/o Fast)"}
+MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
+WIPING_METHODS = ("dp", "dp_force", "rdp", "phaforce_wo_fast", "phaforce")
+ABLATION_METHODS = ("phaforce_wo_pb", "phaforce_wo_ori", "phaforce_wo_fast", "phaforce")
+MISSING = "-"
+
+
+@dataclass
+class Table:
+    """A table in two forms: `cells` as printed (Markdown / LaTeX) and `values` as numbers for CSV.
+
+    values: one dict per row, column key -> number, string or None (the CSV's columns are `csv_columns`)."""
+
+    name: str
+    caption: str
+    header: list
+    cells: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    csv_columns: list = field(default_factory=list)
+
+    def add(self, markdown, values, latex=None):
+        self.cells.append({"markdown": markdown, "latex": markdown if latex is None else latex})
+        self.values.append(values)
+
+
+class RecordError(ValueError):
+    """A summary file that cannot be read into a table (named, with what was expected)."""
+
+
+def load_summaries(paths):
+    """{(method, profile): {task: results}} of `eval` summary files; a second evaluation of one (method, profile,
+    task) or a summary without a run record is an error naming the file."""
+    out = {}
+    for path in sorted(Path(p) for p in paths):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise RecordError(f"{path}: not a readable summary JSON ({e})") from None
+        if "run" not in record or "results" not in record:
+            raise RecordError(f"{path}: no run record (written before records existed): re-run the evaluation")
+        run, results = record["run"], record["results"]
+        key = (run["method"], run.get("profile") or "?")
+        if run["task"] in out.setdefault(key, {}):
+            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
+        out[key][run["task"]] = results
+    return out
+
+
+def load_outcomes(paths):
+    """{(method, profile): {task: {seed: success}}} from the per-trial JSONL beside each summary file (<name>.jsonl
+    next to <name>.summary.json): what a paired comparison needs. A summary copied without its trials has no
+    pairs ("-" in the paired table); trials that cannot be read are an error naming the file."""
+    out = {}
+    for path in sorted(Path(p) for p in paths):
+        trials = path.with_name(path.name.replace(".summary.json", ".jsonl"))
+        if not trials.exists():
+            continue
+        try:
+            rows = [json.loads(line) for line in trials.read_text().splitlines() if line.strip()]
+        except (OSError, json.JSONDecodeError) as e:
+            raise RecordError(f"{trials}: the trials of {path.name} are not readable JSONL ({e})") from None
+        rows = [r for r in rows if "seed" in r and "run" in r]
+        if not rows:
+            continue
+        run = rows[0]["run"]
+        out.setdefault((run["method"], run.get("profile") or "?"), {})[run["task"]] = \
+            {r["seed"]: bool(r["success"]) for r in rows}
+    return out
+
+
+def _by_method(summaries, profile=None):
+    """method -> {task: results}, for one profile (the only one present if None; several are an error)."""
+    profiles = sorted({p for _, p in summaries})
+    if profile is None and len(profiles) > 1:
+        raise RecordError(f"summaries of several profiles {profiles}: name the one to tabulate")
+    profile = profile or (profiles[0] if profiles else None)
+    return {m: by_task for (m, p), by_task in summaries.items() if p == profile}
+
+
+def method_label(method):
+    return METHOD_LABELS.get(method, method)
+
+
+def _sr(results):
+    """(display cell, LaTeX cell, CSV values) of a results dict's success rate."""
+    k, n = results["successes"], results["trials"]
+    lo, hi = wilson_interval(k, n)
+    return (f"{100 * k / n:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]", f"{100 * k / n:.0f}",
+            {"sr": 100 * k / n, "sr_lo": 100 * lo, "sr_hi": 100 * hi, "successes": k, "trials": n})
+
+
+RATE_KEYS = ("sr", "sr_lo", "sr_hi", "successes", "trials")
+
+
+def _rate_cells(method, by_task, tasks, values):
+    """The method's label and its success-rate cell on each of `tasks` ("-" where not evaluated), in Markdown and
+    LaTeX; fills values[f"{task}_{key}"]. Returns (markdown cells, LaTeX cells, the rates present)."""
+    row, latex, rates = [method_label(method)], [method_label(method)], []
+    for t in tasks:
+        cell = tex = MISSING
+        if t in by_task:
+            cell, tex, v = _sr(by_task[t])
+            rates.append(v["sr"])
+            values.update({f"{t}_{k}": x for k, x in v.items()})
+        row.append(cell)
+        latex.append(tex)
+    return row, latex, rates
+
+
+def _ordered(methods, wanted):
+    """The paper's rows in its order, then any other method present (e.g. one registered from outside) by name;
+    the ablation variants appear only in the tables that list them."""
+    others = set(methods) - set(wanted) - set(ABLATION_METHODS)
+    return list(wanted) + sorted(others)
+
+
+def all_rows(methods):
+    """Rows of the tables that list every evaluated method (failure modes, paired comparisons, the SR bars): the
+    paper's main rows, any other method, then PhaForce's variants among `methods`."""
+    main = _ordered(methods, MAIN_METHODS)
+    return main + [m for m in ABLATION_METHODS if m in methods and m not in main]
+
+
+def main_table(summaries, profile=None, methods=None, name="main", what="Success rate (%) per task"):
+    """The paper's Table "main": success rate (%) per task and the average (over the five tasks, "-" if one is
+    missing), with the Wilson interval in brackets. With methods=ABLATION_METHODS and another name: the same
+    layout for PhaForce's variants on every task they were evaluated on (table "variants")."""
+    by_method = _by_method(summaries, profile)
+    methods = _ordered(by_method, MAIN_METHODS) if methods is None else list(methods)
+    counts = sorted({r["trials"] for m in methods for r in by_method.get(m, {}).values()})
+    trials = f"{counts[0]} trials each" if len(counts) == 1 else "trials per cell as recorded"
+    table = Table(name, f"{what}, {trials}; [95 % Wilson interval].",
+                  ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in TASKS for k in RATE_KEYS] + ["avg_sr"])
+    for method in methods:
+        values = {"method": method}
+        row, latex, rates = _rate_cells(method, by_method.get(method, {}), TASKS, values)
+        avg = sum(rates) / len(rates) if len(rates) == len(TASKS) else None
+        values["avg_sr"] = avg
+        cell = f"{avg:.0f}" if avg is not None else MISSING
+        table.add(row + [cell], values, latex + [cell])
+    return table
+
+
+def _wiping_cells(sr, score, force, over, under):
+    """The paper prints score and under-pressure as "--" where no trial succeeded."""
+    def num(x, fmt):
+        return MISSING if x is None else fmt.format(x)
+    def pct(x):  # 0.22 % stays 0.22 %, 21.5 % prints 21.5 %
+        return MISSING if x is None else f"{x:.2f}%" if x < 1 else f"{x:.1f}%"
+    failed = sr == 0
+    return [num(force, "{:.1f}"), pct(over), MISSING if failed else pct(under), MISSING if failed else num(score, "{:.2f}")]
+
+
+def wiping_table(summaries, task, profile=None, methods=None):
+    """The paper's wiping table for `task` (wipe-id / wipe-ood): SR, wiping score, mean F_n, over- and
+    under-pressure ratios (score and under-pressure "-" where SR = 0, as the paper prints them)."""
+    by_method = _by_method(summaries, profile)
+    methods = _ordered(by_method, WIPING_METHODS) if methods is None else list(methods)
+    table = Table(f"wiping_{task}", f"{TASK_LABELS.get(task, task)}: success rate (%), wiping score, mean normal force "
+                  f"F_n (N) and the share of wiping steps above 25 N (over) and below 2.5 N (under).",
+                  ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
+                  csv_columns=["method", "sr", "sr_lo", "sr_hi", "successes", "trials", "wiping_score",
+                               "mean_normal_force", "over_pressure_pct", "under_pressure_pct"])
+    for method in methods:
+        results = by_method.get(method, {}).get(task)
+        if results is None:
+            table.add([method_label(method)] + [MISSING] * 5, {"method": method})
+            continue
+        cell, tex, values = _sr(results)
+        m = results["metrics"]
+        over, under = 100 * m["over_pressure_ratio"], 100 * m["under_pressure_ratio"]
+        force_c, over_c, under_c, score_c = _wiping_cells(values["sr"], m["wiping_score"], m["mean_normal_force"],
+                                                          over, under)
+        table.add([method_label(method), cell, score_c, force_c, over_c, under_c],
+                  {"method": method, **values, "wiping_score": m["wiping_score"],
+                   "mean_normal_force": m["mean_normal_force"], "over_pressure_pct": over, "under_pressure_pct": under},
+                  [method_label(method), tex, score_c, force_c, over_c, under_c])
+    return table
+
+
+def ablation_table(summaries, profile=None):
+    """The paper's Table "ablation": USB SR, Wipe-OOD SR and the Wipe-OOD wiping score of the variants."""
+    by_method = _by_method(summaries, profile)
+    table = Table("ablation", "Ablations: success rate (%) on USB and Wipe-OOD, and the Wipe-OOD wiping score.",
+                  ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in ("usb", "wipe-ood") for k in RATE_KEYS]
+                  + ["wipe-ood_wiping_score"])
+    for method in ABLATION_METHODS:
+        by_task, values = by_method.get(method, {}), {"method": method}
+        row, latex, _ = _rate_cells(method, by_task, ("usb", "wipe-ood"), values)
+        ood = by_task.get("wipe-ood")
+        score = ood["metrics"]["wiping_score"] if ood and ood["successes"] else None
+        values["wipe-ood_wiping_score"] = score
+        cell = f"{score:.2f}" if score is not None else MISSING
+        table.add(row + [cell], values, latex + [cell])
+    return table
+
+
+def _declared_order(task, modes):
+    """`modes` in the order the task declares them (TaskSpec.failure_modes), then any others by name."""
+    from phaforce_bench.core.registry import get_task
+
+    try:
+        declared = [m for m in get_task(task).failure_modes if m in modes]
+    except ValueError:  # a task this process does not know: the records' names, sorted
+        declared = []
+    return declared + sorted(set(modes) - set(declared))
+
+
+def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
+    """Failed trials per failure mode (the task's own classification, e.g. robosuite_tasks/plug_in/metrics.py),
+    one row per method, one column per (task, mode); "-" where a summary predates the classification."""
+    by_method = _by_method(summaries, profile)
+    recorded = {t: set() for t in tasks}
+    for by_task in by_method.values():
+        for t in tasks:
+            recorded[t] |= set(by_task.get(t, {}).get("failure_modes", {}))
+    columns = [(t, m) for t in tasks for m in _declared_order(t, recorded[t])]
+    table = Table("failure_modes", "Failed trials by failure mode, classified from each trial's trajectory.",
+                  ["Method"] + [f"{TASK_LABELS.get(t, t)}: {m.replace('_', ' ')}" for t, m in columns],
+                  csv_columns=["method"] + [f"{t}_{m}" for t, m in columns])
+    for method in all_rows(by_method):
+        by_task, values, row = by_method.get(method, {}), {"method": method}, [method_label(method)]
+        for t, m in columns:
+            count = by_task.get(t, {}).get("failure_modes", {}).get(m)
+            values[f"{t}_{m}"] = count
+            row.append(MISSING if count is None else str(count))
+        table.add(row, values)
+    return table
+
+
+def seated_table(summaries, tasks=("charger", "usb"), profile=None):
+    """Plug-in trials seated at the end of the episode (the task's success, the tables' SR) and at any step
+    (`success_once`: what a stop-at-success evaluation such as robomimic's would count); the difference is the
+    trials seated and then lost (pushed back out, pulled out in a slip). "-" where a record predates the metric."""
+    by_method = _by_method(summaries, profile)
+    tasks = [t for t in tasks if any("success_once" in r.get(t, {}).get("metrics", {}) for r in by_method.values())]
+    table = Table("seated", "Plug-in: trials seated at the end (the success rate's count) and at any step of the "
+                  "episode; the difference was seated, then lost.",
+                  ["Method"] + [f"{TASK_LABELS.get(t, t)}: {c}" for t in tasks for c in ("end", "any step", "lost")],
+                  csv_columns=["method"] + [f"{t}_{c}" for t in tasks for c in ("end", "any_step", "lost", "trials")])
+    for method in all_rows(by_method):
+        values, row = {"method": method}, [method_label(method)]
+        for t in tasks:
+            results = by_method.get(method, {}).get(t)
+            once = results["metrics"].get("success_once") if results else None
+            if once is None:
+                row += [MISSING] * 3
+                continue
+            end, n = results["successes"], results["trials"]
+            any_step = round(once * n)
+            values.update({f"{t}_end": end, f"{t}_any_step": any_step, f"{t}_lost": any_step - end, f"{t}_trials": n})
+            row += [str(end), str(any_step), str(any_step - end)]
+        table.add(row, values)
+    return table
+
+
+def paired_counts(a, b, names):
+    """(trials only A solved, trials only B solved) of two {seed: success} evaluations on the same seeds; `names`
+    (e.g. "phaforce and dp on usb") says which in the error for evaluations on different seeds."""
+    if sorted(a) != sorted(b):
+        raise RecordError(f"{names} were evaluated on different seeds ({len(a)} and {len(b)} trials): not a paired "
+                          f"comparison")
+    return sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a)
+
+
+def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
+    """`reference` against every other method on the seeds both were evaluated on, per task: the trials only the
+    reference solved : only the other solved, and McNemar's exact two-sided p (phaforce_bench.lib.stats.mcnemar_exact).
+    20 trials tell few differences apart; this says which. "-" where either lacks the task; a pair evaluated on
+    different seeds is an error (not a paired comparison)."""
+    by_method = _by_method(outcomes, profile)
+    ref = by_method.get(reference, {})
+    table = Table(f"paired_{reference}", f"{method_label(reference)} against each method on the same seeds: trials only "
+                  f"{method_label(reference)} solved : only the other solved, and McNemar's exact p (two-sided).",
+                  ["Method"] + [TASK_LABELS.get(t, t) for t in tasks],
+                  csv_columns=["method"] + [f"{t}_{k}" for t in tasks for k in ("only_reference", "only_method", "p")])
+    for method in all_rows(by_method):
+        if method == reference:
+            continue
+        row, values = [method_label(method)], {"method": method}
+        for t in tasks:
+            a, b = ref.get(t), by_method.get(method, {}).get(t)
+            if a is None or b is None:
+                row.append(MISSING)
+                continue
+            only_a, only_b = paired_counts(a, b, f"{reference} and {method} on {t}")
+            p = mcnemar_exact(only_a, only_b)
+            row.append(f"{only_a}:{only_b} (p {p:.2g})")
+            values.update({f"{t}_only_reference": only_a, f"{t}_only_method": only_b, f"{t}_p": p})
+        table.add(row, values)
+    return table
+
+
+def sweep_table(points, param, task):
+    """A sweep's curve as a table: one row per method, one column per value of `param`, each cell the success
+    rate (%) and, on wiping, the mean F_n. points: {value: summaries (load_summaries) evaluated at that value}."""
+    values = sorted(points)
+    methods = []
+    for summaries in points.values():
+        methods += [m for (m, _), tasks in summaries.items() if task in tasks and m not in methods]
+    table = Table(f"sweep_{param}_{task}", f"{TASK_LABELS.get(task, task)} across {param}: success rate (%)"
+                  + (" and mean F_n (N)" if task.startswith("wipe") else "") + " at each value.",
+                  ["Method"] + [f"{param}={v:g}" for v in values],
+                  csv_columns=["method"] + [f"{k}@{v:g}" for v in values for k in ("sr", "sr_lo", "sr_hi",
+                                                                                 "mean_normal_force")])
+    wanted = [m for m in dict.fromkeys(MAIN_METHODS + ABLATION_METHODS) if m in methods]  # phaforce once
+    for method in _ordered(methods, wanted):
+        row, values_row = [method_label(method)], {"method": method}
+        for v in values:
+            results = next((tasks[task] for (m, _), tasks in points[v].items() if m == method and task in tasks), None)
+            if results is None:
+                row.append(MISSING)
+                continue
+            cell, _, rate = _sr(results)
+            force = results["metrics"].get("mean_normal_force")
+            row.append(cell + (f" ({force:.1f} N)" if force is not None and force == force else ""))
+            values_row.update({f"sr@{v:g}": rate["sr"], f"sr_lo@{v:g}": rate["sr_lo"], f"sr_hi@{v:g}": rate["sr_hi"],
+                               f"mean_normal_force@{v:g}": force})
+        table.add(row, values_row)
+    return table
+
+
+# ----------------------------------------------------------------------------------------------- the paper's
+def _paper(name, caption, header, rows, csv_columns, values):
+    table = Table(name, caption + " The paper's numbers (real robot), not this benchmark's.", header,
+                  csv_columns=csv_columns)
+    for row, v in zip(rows, values):
+        table.add(row, v)
+    return table
+
+
+def paper_main_table():
+    rows, values = [], []
+    for method, sr in paper_results.MAIN.items():
+        rows.append([method_label(method)] + [f"{sr[t]}" for t in TASKS] + [f"{sr['avg']}"])
+        values.append({"method": method, **{f"{t}_sr": sr[t] for t in TASKS}, "avg_sr": sr["avg"]})
+    return _paper("paper_main", "Success rate (%) per task.", ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
+                  rows, ["method"] + [f"{t}_sr" for t in TASKS] + ["avg_sr"], values)
+
+
+def paper_wiping_table(task):
+    rows, values = [], []
+    for method, (sr, score, force, over, under) in paper_results.WIPING[task].items():
+        force_c, over_c, under_c, score_c = _wiping_cells(sr, score, force, over, under)
+        rows.append([method_label(method), f"{sr}", score_c, force_c, over_c, under_c])
+        values.append({"method": method, "sr": sr, "wiping_score": score, "mean_normal_force": force,
+                       "over_pressure_pct": over, "under_pressure_pct": under})
+    return _paper(f"paper_wiping_{task}", f"{TASK_LABELS[task]}.", ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
+                  rows, ["method", "sr", "wiping_score", "mean_normal_force", "over_pressure_pct",
+                         "under_pressure_pct"], values)
+
+
+def paper_ablation_table():
+    rows, values = [], []
+    for method, (usb, ood, score) in paper_results.ABLATION.items():
+        rows.append([method_label(method), f"{usb}", f"{ood}", MISSING if score is None else f"{score:.2f}"])
+        values.append({"method": method, "usb_sr": usb, "wipe-ood_sr": ood, "wipe-ood_wiping_score": score})
+    return _paper("paper_ablation", "Ablations.", ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"], rows,
+                  ["method", "usb_sr", "wipe-ood_sr", "wipe-ood_wiping_score"], values)
+
+
+# ------------------------------------------------------------------------------------------------ rendering
+def to_markdown(table):
+    lines = ["| " + " | ".join(table.header) + " |", "|" + "---|" * len(table.header)]
+    lines += ["| " + " | ".join(row["markdown"]) + " |" for row in table.cells]
+    return "\n".join(lines)
+
+
+def to_csv(table):
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=table.csv_columns, extrasaction="raise", lineterminator="\n")
+    writer.writeheader()
+    for values in table.values:
+        writer.writerow({k: ("" if v is None else v) for k, v in values.items()})
+    return out.getvalue()
+
+
+def _tex(text):
+    for char in "&_#%":
+        text = text.replace(char, "\\" + char)
+    return text
+
+
+def _tex_header(text):
+    return r"$\overline{F_n}$ (N)" if text == "F_n (N)" else _tex(text)
+
+
+def to_latex(table):
+    """A booktabs tabular (\\toprule / \\midrule / \\bottomrule), first column left, the rest centred."""
+    lines = [r"\begin{tabular}{l" + "c" * (len(table.header) - 1) + "}", r"\toprule",
+             " & ".join(rf"\textbf{{{_tex_header(h)}}}" for h in table.header) + r" \\",
+             r"\midrule"]
+    lines += [" & ".join(_tex(c) for c in row["latex"]) + r" \\" for row in table.cells]
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------------- all of them
+def summary_files(paths):
+    """The eval summaries named by `paths`: files as given, folders' eval_*.summary.json (not recursive)."""
+    files = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            files += sorted(path.glob("eval_*.summary.json"))
+        elif path.exists():
+            files.append(path)
+        else:
+            raise RecordError(f"{path}: no such summary file or results folder")
+    if not files:
+        raise RecordError(f"no eval_*.summary.json in {[str(p) for p in paths]}")
+    return files
+
+
+def has_numbers(table):
+    """Whether any cell of the table holds a measured value (not only its row labels and "-")."""
+    return any(v is not None for row in table.values for k, v in row.items() if k != "method") and \
+        len(table.header) > 1
+
+
+def without_empty_rows(table):
+    """The table less the rows that hold no measurement (methods a narrowed run did not evaluate)."""
+    keep = [i for i, v in enumerate(table.values) if any(x is not None for k, x in v.items() if k != "method")]
+    if keep:
+        table.cells = [table.cells[i] for i in keep]
+        table.values = [table.values[i] for i in keep]
+    return table
+
+
+def all_tables(summaries, profile=None, outcomes=None):
+    """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
+    order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
+    task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step and, with `outcomes` (load_outcomes), PhaForce's paired
+    comparisons."""
+    variants = main_table(summaries, profile, methods=ABLATION_METHODS, name="variants",
+                          what="PhaForce and its variants: success rate (%) per task")
+    ours = [main_table(summaries, profile)]
+    ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
+                         ablation_table(summaries, profile), variants, failure_mode_table(summaries, profile=profile),
+                         seated_table(summaries, profile=profile), paired_table(outcomes, profile) if outcomes else None)
+             if t is not None and has_numbers(t)]
+    ours = [without_empty_rows(t) for t in ours]
+    paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]
+    return ours, paper
+
+
+def write_tables(tables, out_dir):
+    """<name>.md, .csv and .tex of each table in out_dir (each written whole, then renamed into place)."""
+    from phaforce_bench.lib.io import atomic_write_text
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for table in tables:
+        for suffix, render in ((".md", to_markdown), (".csv", to_csv), (".tex", to_latex)):
+            atomic_write_text(out_dir / f"{table.name}{suffix}", render(table) + ("" if suffix == ".csv" else "\n"))
