@@ -31,3 +31,28 @@ def env():
     e = make_env(wrench_noise_std=(0.0, 0.0))
     yield e
     e.close()
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory):
+    """smoke_run(method, task) -> (run folder with policy.pt, its dataset): 2 expert demonstrations of `task` and a
+    smoke-profile training of `method` on them, made once per session (~30 s each on 2 cores). The policies act
+    badly; they exist so that what reads a trained run (eval, the diagnostics) can be run end to end."""
+    from phaforce_bench.app.collect import collect
+    from phaforce_bench.app.train import train_method
+
+    root = tmp_path_factory.mktemp("smoke_runs")
+    made = {}
+
+    def make(method, task):
+        if (method, task) not in made:
+            data = root / f"{task}.hdf5"
+            if not data.exists():
+                collect(task, 2, data, seed=0, progress=False, log=lambda *a: None)
+            run = root / f"{method}_{task}"
+            train_method(method, data, run, task=task, profile="smoke", overrides={"train_steps": 20},
+                         progress=False, log=lambda *a: None)
+            made[method, task] = (run, data)
+        return made[method, task]
+
+    return make
