@@ -55,12 +55,12 @@ def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterru
     assert resumed.read_text() == straight.read_text() and not partial.exists()
     assert said[0].startswith("resuming after 2 finished trials") and sum("trial" in s for s in said) == 1 + 1
     # a commit between the two sessions: the code version is recorded, not part of the run's identity
-    import phaforce_bench.app.evaluate as evaluate_module
+    import phaforce_bench.app.records as records_module
 
     partial.write_text(lines[0] + "\n")
     said = []
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(evaluate_module, "code_version", lambda: "0.1.0+0000000")
+        patch.setattr(records_module, "code_version", lambda: "0.1.0+0000000")
         evaluate(HoverPolicy(), SPEC, trials=2, seed=7, jsonl=resumed, log=said.append, resume=True)
     rows = [json.loads(x) for x in resumed.read_text().splitlines()]
     assert said[0].startswith("resuming after 1 finished trials")
@@ -183,3 +183,92 @@ def test_an_unstable_trial_is_a_failure_with_its_reason_and_the_evaluation_goes_
     for r in rows:
         assert not r["success"] and r["termination_reason"].startswith("sim_instability") and r["length"] < 10
         assert r["failure_reason"].startswith("sim_instability")
+
+
+# ------------------------------------------------------------------------- scoring a trial, summarising the trials
+def _scored_spec():
+    """table-press declaring what a scored trial reads: phases from a stub labeller (the episode's geometry names
+    them), a metric, failure modes and a per-step histogram of F_n over the press steps."""
+    from dataclasses import replace
+
+    def series(evaluations, phases):
+        return {"normal_force": np.array([e["normal_force"] for e, p in zip(evaluations, phases) if p == 1])}
+
+    return replace(SPEC, name="table-press-scored",
+                   labeller=lambda signals, geometry: (None, np.asarray(geometry["phases"])),
+                   episode_metrics=lambda evaluations, phases: {"peak_force": max(e["normal_force"] for e in evaluations)},
+                   failure_modes=("no_contact", "pressed_too_little"),
+                   failure_mode=lambda evaluations, phases: "no_contact" if max(phases) == 0 else "pressed_too_little",
+                   histograms={"normal_force": [0.0, 5.0, 10.0, 20.0]}, episode_series=series)
+
+
+def _episode(phases, forces, success, reason="horizon"):
+    """An executor Episode as score_trial reads it: per-step evaluate() dicts, the labeller's inputs, the outcome."""
+    from phaforce_bench.core.rollout import Episode
+
+    return Episode(seed=0, signals={}, actions=np.zeros((len(phases), 8)), images={},
+                   evaluations=[{"normal_force": f} for f in forces], expert_phase=np.zeros(len(phases), int),
+                   success=success, termination_reason=reason, geometry={"phases": phases})
+
+
+def test_a_trial_is_scored_by_the_furthest_phase_its_signals_reach():
+    from phaforce_bench.core.scoring import score_trial
+
+    spec = _scored_spec()
+    row = score_trial(spec, _episode([0, 1, 1, 0], [0.0, 3.0, 12.0, 1.0], success=False), trial=2, seed=9)
+    assert list(row) == ["trial", "seed", "success", "length", "termination_reason", "phase_reached", "failure_reason",
+                         "failure_mode", "metrics", "histograms"]  # the JSONL line's order, "run" appended after
+    assert (row["trial"], row["seed"], row["success"], row["length"]) == (2, 9, False, 4)
+    assert row["phase_reached"] == "press" and row["failure_reason"] == "horizon in phase 'press'"
+    assert row["failure_mode"] == "pressed_too_little" and row["metrics"] == {"peak_force": 12.0}
+    assert row["histograms"] == {"normal_force": [1, 0, 1]}  # the press steps only: 3 N and 12 N
+    done = score_trial(spec, _episode([0, 1, 2], [0.0, 9.0, 0.0], success=True, reason="success"), trial=0, seed=1)
+    assert done["phase_reached"] == "done" and done["failure_reason"] is None and done["failure_mode"] is None
+    json.dumps(done)  # plain JSON types: a JSONL line as it is
+
+
+def test_the_summary_counts_failures_by_phase_and_reads_back_through_the_tables_loaders(tmp_path):
+    from phaforce_bench.app.records import TrialRecords
+    from phaforce_bench.core.scoring import score_trial
+    from phaforce_bench.reporting.summary import read_summary, summarise, summary_path, trials_path
+    from phaforce_bench.reporting.tables import load_outcomes, load_summaries, summary_files
+
+    spec = _scored_spec()
+    episodes = [_episode([0, 0], [0.0, 0.0], False), _episode([0, 1], [0.0, 4.0], False),
+                _episode([0, 1], [0.0, 15.0], False), _episode([0, 1, 2], [0.0, 8.0, 0.0], True, "success")]
+    run = {"method": "test-hover", "profile": "smoke", "task": spec.name, "run_id": "r"}
+    rows = [{**score_trial(spec, e, i, 100 + i), "run": run} for i, e in enumerate(episodes)]
+    summary = summarise(rows, spec)
+    assert (summary["trials"], summary["successes"], summary["success_rate"]) == (4, 1, 0.25)
+    assert summary["failures_by_phase_reached"] == {"approach": 1, "press": 2}  # 'done': no failure, left out
+    assert summary["failure_modes"] == {"no_contact": 1, "pressed_too_little": 2}
+    assert summary["histograms"] == {"normal_force": {"edges": [0.0, 5.0, 10.0, 20.0], "counts": [1, 1, 1]}}
+    assert summary["metrics"] == {"peak_force": (0.0 + 4.0 + 15.0 + 8.0) / 4}
+
+    jsonl = tmp_path / "eval_test-hover_table-press-scored.jsonl"
+    records = TrialRecords(jsonl, run, log=quiet)
+    records.start([])
+    for row in rows:
+        records.add(row)
+    assert records.partial.read_text() == "".join(json.dumps(r) + "\n" for r in rows) and not jsonl.exists()
+    records.finish(rows, summary, header={"command": "test"})
+    assert [json.loads(line) for line in jsonl.read_text().splitlines()] == rows and not records.partial.exists()
+    assert trials_path(summary_path(jsonl)) == jsonl
+    assert read_summary(summary_path(jsonl)) == (run, json.loads(json.dumps(summary)))
+    assert json.loads(summary_path(jsonl).read_text())["command"] == "test"  # the header beside run and results
+    files = summary_files([tmp_path])
+    assert files == [summary_path(jsonl)]
+    assert load_summaries(files) == {("test-hover", "smoke"): {spec.name: json.loads(json.dumps(summary))}}
+    assert load_outcomes(files) == {("test-hover", "smoke"): {spec.name: {100: False, 101: False, 102: False,
+                                                                         103: True}}}
+
+
+def test_a_summary_without_its_run_record_is_refused_naming_the_file(tmp_path):
+    from phaforce_bench.reporting.summary import RecordError, read_summary
+
+    (tmp_path / "old.summary.json").write_text(json.dumps({"results": {"trials": 1}}))
+    with pytest.raises(RecordError, match="old.summary.json: no run record"):
+        read_summary(tmp_path / "old.summary.json")
+    (tmp_path / "list.summary.json").write_text("[]")
+    with pytest.raises(RecordError, match="list.summary.json: no run record"):
+        read_summary(tmp_path / "list.summary.json")

@@ -79,6 +79,7 @@ from phaforce_bench.core.policy import Chunk, Policy, PolicyConfig
 
 class LinearChunkPolicy(Policy):
     name = "outside_linear"
+    label = "Linear chunk (outside lab)"  # no table_order: its rows follow the project's
 
     def __init__(self, config, shapes, task=None):
         super().__init__(config, shapes, task)
@@ -145,6 +146,19 @@ def test_an_outside_task_and_method_are_collected_trained_and_evaluated_by_name(
     capsys.readouterr()
     assert main(["tasks"]) == 0 and "| outside-reach | `OutsideReach` | reach |" in capsys.readouterr().out
     assert main(["methods"]) == 0 and "outside_lab.method:LinearChunkPolicy" in capsys.readouterr().out
+
+
+def test_an_outside_methods_records_are_a_main_table_row_with_its_own_label_after_the_projects(outside_lab):
+    folder = outside_lab / "eval"
+    folder.mkdir()
+    for method, successes in (("dp", 10), ("outside_linear", 12), ("phaforce", 15)):  # by name it would be 2nd
+        results = {"task": "usb", "trials": 20, "successes": successes, "metrics": {}}
+        (folder / f"eval_{method}_usb.summary.json").write_text(
+            json.dumps({"run": {"method": method, "profile": "cpu", "task": "usb"}, "results": results}))
+    assert main(["tables", str(folder), "--out", str(outside_lab / "tables")]) == 0
+    rows = (outside_lab / "tables" / "main.md").read_text().splitlines()[2:]
+    assert [row.split(" | ")[0] for row in rows] == ["| DP", "| PhaForce", "| Linear chunk (outside lab)"]
+    assert rows[2].split(" | ")[2] == "60 [39, 78]"  # its own record, in its own row
 
 
 def test_a_broken_outside_entry_point_names_itself(outside_lab):

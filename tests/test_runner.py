@@ -10,16 +10,22 @@ import pytest
 
 from phaforce_bench.app.runner.plan import ABLATIONS, RUN_PROFILES, Job, evaluations, plan_jobs, resolve_profile
 from phaforce_bench.app.runner.scheduler import run_jobs
-from phaforce_bench.reporting.tables import ABLATION_METHODS, MAIN_METHODS, WIPING_METHODS
+from phaforce_bench.core.registry import method_class, method_names
+from phaforce_bench.reporting.tables import table_rows
+
+
+def rows_of(table):
+    """The project's methods (those that declare a table_order) that `table` lists, as the methods declare it."""
+    return table_rows([m for m in method_names() if method_class(m).table_order is not None], table)
 
 
 def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
     profile = resolve_profile("cpu")
     pairs = set(evaluations(profile))
     tasks = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
-    assert {(m, t) for m in MAIN_METHODS for t in tasks} <= pairs  # Table "main"
-    assert {(m, t) for m in WIPING_METHODS for t in ("wipe-id", "wipe-ood")} <= pairs  # the wiping tables
-    assert {(m, t) for m in ABLATION_METHODS for t in ("usb", "wipe-ood")} <= pairs  # Table "ablation"
+    assert {(m, t) for m in rows_of("main") for t in tasks} <= pairs  # Table "main"
+    assert {(m, t) for m in rows_of("wiping") for t in ("wipe-id", "wipe-ood")} <= pairs  # the wiping tables
+    assert {(m, t) for m in rows_of("ablation") for t in ("usb", "wipe-ood")} <= pairs  # Table "ablation"
     jobs = {j.name: j for j in plan_jobs(profile, tmp_path)}
     assert "collect wipe-ood" not in jobs  # Wipe-OOD is evaluated with the Wipe-ID policies (the paper's protocol)
     assert jobs["eval phaforce on wipe-ood"].needs == ("train phaforce on wipe-id",)
@@ -37,7 +43,7 @@ def test_narrowing_the_run_and_bad_names(tmp_path):
         resolve_profile("cpu", tasks=["usbb"])
     with pytest.raises(ValueError, match="--profile 'fast'"):
         resolve_profile("fast")
-    assert set(RUN_PROFILES) == {"quick", "cpu", "paper"} and set(ABLATIONS) == set(ABLATION_METHODS) - {"phaforce"}
+    assert set(RUN_PROFILES) == {"quick", "cpu", "paper"} and set(ABLATIONS) == set(rows_of("ablation")) - {"phaforce"}
 
 
 def fake_jobs(tmp_path, fail=()):

@@ -9,10 +9,11 @@ import pytest
 
 from phaforce_bench.reporting import paper_results
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
-from phaforce_bench.reporting.tables import (RecordError, ablation_table, all_tables, failure_mode_table, load_outcomes,
-                                   load_summaries, main_table, paired_table, seated_table,
-                                   paper_ablation_table,
-                                   paper_main_table, paper_wiping_table, to_csv, to_latex, to_markdown, wiping_table)
+from phaforce_bench.core.registry import METHODS, method_class, method_names, register_method
+from phaforce_bench.reporting.tables import (RecordError, ablation_table, all_rows, all_tables, failure_mode_table,
+                                   load_outcomes, load_summaries, main_table, method_label, paired_table,
+                                   seated_table, paper_ablation_table, paper_main_table, paper_wiping_table,
+                                   table_rows, to_csv, to_latex, to_markdown, wiping_table)
 
 WIPING = {"wiping_score": 0.5, "mean_normal_force": 12.34, "over_pressure_ratio": 0.045, "under_pressure_ratio": 0.0022}
 
@@ -45,13 +46,13 @@ def test_the_main_table_has_the_papers_columns_intervals_and_an_average_only_ove
     table = main_table(records)
     assert table.header == ["Method", "Charger", "USB", "Drawer", "Wipe-ID", "Wipe-OOD", "Avg"]
     r = rows(table)
-    assert list(r)[:4] == ["DP", "DP (force-concat)", "RDP", "PhaForce"]  # the paper's rows, in its order
-    assert "my_method" in r and "PhaForce (w/o PB)" not in r  # outside methods listed; ablations have their table
+    assert list(r) == ["DP", "PhaForce", "my_method"]  # the paper's order, then an unregistered method by name
+    assert "PhaForce (w/o PB)" not in r  # the ablation variants have their own table
     lo, hi = wilson_interval(12, 20)
     assert r["DP"][0] == f"60 [{100 * lo:.0f}, {100 * hi:.0f}]"
     assert r["DP"][-1] == f"{(60 + 40 + 85 + 40 + 0) / 5:.0f}"
     assert r["PhaForce"][1] == "65 [43, 82]" and r["PhaForce"][-1] == "-"  # one task only: no average
-    assert r["RDP"] == ["-"] * 6  # not evaluated: shown missing, not zero
+    assert r["PhaForce"][0] == "-"  # not evaluated on charger: shown missing, not zero
 
 
 def test_wiping_cells_follow_the_papers_dash_where_no_trial_succeeded(records):
@@ -61,8 +62,10 @@ def test_wiping_cells_follow_the_papers_dash_where_no_trial_succeeded(records):
     assert r["DP"] == ["40 [22, 61]", "0.50", "12.3", "4.5%", "0.22%"]
 
 
-def test_the_ablation_table_lists_the_three_variants_and_the_full_method(records):
-    table = ablation_table(records)
+def test_the_ablation_table_lists_the_three_variants_and_the_full_method(records, tmp_path):
+    summary(tmp_path, "phaforce_wo_ori", "usb", 7)
+    summary(tmp_path, "phaforce_wo_fast", "wipe-ood", 0)
+    table = ablation_table(load_summaries(tmp_path.glob("*.summary.json")))  # files by name: fast, ori, pb
     assert [row["markdown"][0] for row in table.cells] == ["PhaForce (w/o PB)", "PhaForce (w/o ORI)",
                                                            "PhaForce (w/o Fast)", "PhaForce"]
     r = rows(table)
@@ -246,3 +249,37 @@ def test_a_narrowed_runs_tables_leave_out_the_methods_it_did_not_evaluate(tmp_pa
     assert list(by_name["main"]) == ["DP", "PhaForce"]  # no all-"-" rows for DP (force-concat) and RDP
     assert list(by_name["variants"]) == ["PhaForce (w/o Fast)", "PhaForce"]  # the variant's task beyond the paper's
     assert by_name["variants"]["PhaForce (w/o Fast)"][0] == "30 [15, 52]"
+
+
+def test_the_projects_methods_declare_the_papers_rows_in_its_order_with_its_labels():
+    project = [m for m in method_names() if method_class(m).table_order is not None]
+    assert table_rows(project, "main") == list(paper_results.MAIN)  # DP, DP (force-concat), RDP, PhaForce
+    assert table_rows(project, "wiping") == list(paper_results.WIPING["wipe-ood"])  # ... w/o Fast, PhaForce
+    assert table_rows(project, "ablation") == list(paper_results.ABLATION)  # the three variants, then PhaForce
+    assert [method_label(m) for m in all_rows(project)] == [
+        "DP", "DP (force-concat)", "RDP", "PhaForce", "PhaForce (w/o PB)", "PhaForce (w/o ORI)", "PhaForce (w/o Fast)"]
+
+
+def test_a_subclass_that_names_a_new_method_does_not_take_over_its_parents_row():
+    class TunedDP(method_class("dp")):
+        name = "tuned_dp"
+
+    assert (TunedDP.label, TunedDP.table_order, TunedDP.tables) == ("tuned_dp", None, ("main", "wiping"))
+
+
+def test_a_record_of_a_method_no_longer_registered_tabulates_under_its_name(tmp_path):
+    from phaforce_bench.core.policy import Policy
+
+    @register_method
+    class Retired(Policy):
+        name = "retired_method"
+        label = "Retired"
+
+    assert method_label("retired_method") == "Retired"
+    METHODS.forget("retired_method")  # e.g. its package uninstalled since the evaluation
+    summary(tmp_path, "retired_method", "wipe-id", 5)
+    summary(tmp_path, "dp", "wipe-id", 8)
+    ours, _ = all_tables(load_summaries(tmp_path.glob("*.summary.json")))
+    by_name = {t.name: rows(t) for t in ours}
+    assert list(by_name["main"]) == list(by_name["wiping_wipe-id"]) == ["DP", "retired_method"]
+    assert by_name["main"]["retired_method"][3] == "25 [11, 47]"

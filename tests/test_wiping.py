@@ -331,14 +331,14 @@ def test_replay_rejects_mismatched_inputs(ood_env, demo, schedule):
 
 
 def test_the_records_keep_the_distribution_of_f_n_while_wiping():
-    from phaforce_bench.app.evaluate import _histograms
+    from phaforce_bench.core.scoring import trial_histograms
     from phaforce_bench.core.registry import get_task
     from robosuite_tasks.wiping.constants import PHASES
 
     spec = get_task("wipe-id")
     forces = [3.0, 12.2, 12.7, 30.0, 99.0, 8.0]
     phases = [PHASES.index(p) for p in ("approach", "wiping", "wiping", "wiping", "wiping", "done")]
-    counts = _histograms(spec, [{"normal_force": f} for f in forces], phases)["normal_force"]
+    counts = trial_histograms(spec, [{"normal_force": f} for f in forces], phases)["normal_force"]
     edges = spec.histograms["normal_force"]
     assert len(counts) == len(edges) - 1 and sum(counts) == 4  # the wiping steps only
     assert counts[12] == 2 and counts[30] == 1 and counts[-1] == 1  # 1 N bins; above 60 N in the last one

@@ -21,6 +21,8 @@ from baselines.dp.configuration_dp import DPConfig
 
 class DiffusionPolicy(Policy):
     name = "dp"
+    label = "DP"
+    table_order = 10  # the paper's row order, 10 apart: DP, DP (force-concat), RDP, the 3 variants, PhaForce
     config_class = DPConfig
 
     def __init__(self, config, shapes, task=None):

@@ -6,4 +6,6 @@ from baselines.dp_force.configuration_dp_force import DPForceConfig
 
 class DiffusionPolicyForceConcat(DiffusionPolicy):
     name = "dp_force"
+    label = "DP (force-concat)"
+    table_order = 20
     config_class = DPForceConfig

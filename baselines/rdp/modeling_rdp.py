@@ -27,6 +27,8 @@ ENCODE_BATCH = 512  # chunks per forward pass when the latent normaliser encodes
 
 class ReactiveDiffusionPolicy(DiffusionPolicy):
     name = "rdp"
+    label = "RDP"
+    table_order = 30
     config_class = RDPConfig
     has_corrector = True  # the fast decoder, at f_c
     dataset_fields = ("wrench_future",)  # the wrench at each step of the chunk, the decoder's input

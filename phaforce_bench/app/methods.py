@@ -1,4 +1,4 @@
-"""`phaforce-bench methods`: the registered methods, their classes and where each is declared."""
+"""`phaforce-bench methods`: the registered methods, their table labels, classes and where each is declared."""
 
 
 def add_arguments(p):
@@ -8,7 +8,8 @@ def add_arguments(p):
 def main(args):
     from phaforce_bench.core.registry import METHODS
 
-    print("| method | class | declared by |\n|---|---|---|")
+    print("| method | label (tables) | class | declared by |\n|---|---|---|---|")
     for name in METHODS.names():
         cls = METHODS.get(name)
-        print(f"| {name} | `{cls.__module__}.{cls.__qualname__}` | {METHODS.reference(name) or 'register_method (this process)'} |")
+        print(f"| {name} | {cls.label} | `{cls.__module__}.{cls.__qualname__}` | "
+              f"{METHODS.reference(name) or 'register_method (this process)'} |")

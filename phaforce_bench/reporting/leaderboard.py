@@ -7,10 +7,10 @@ executor's version must agree across every record, or the merge is refused with 
 A method registered from outside the package (an entry point or register_method) is a row like any other.
 """
 
-import json
 from pathlib import Path
 
-from phaforce_bench.reporting.tables import MISSING, TASKS, RecordError, Table, method_label, summary_files
+from phaforce_bench.reporting.summary import RecordError, read_summary, success_percent
+from phaforce_bench.reporting.tables import MISSING, TASKS, Table, method_label, summary_files
 from phaforce_bench.lib.version import recorded_version
 
 WIPING_TASKS = ("wipe-id", "wipe-ood")
@@ -22,10 +22,7 @@ def _records(folders):
         folder = Path(folder)
         where = [folder / "eval"] if (folder / "eval").is_dir() else [folder]
         for path in summary_files(where):
-            record = json.loads(path.read_text())
-            if "run" not in record or "results" not in record:
-                raise RecordError(f"{path}: no run record: re-run the evaluation")
-            out.append((path, record["run"], record["results"]))
+            out.append((path, *read_summary(path)))
     return out
 
 
@@ -57,7 +54,7 @@ def leaderboard(folders):
         row["folders"].add(str(path.parent))
     ranked = []
     for (method, profile, config), row in rows.items():
-        rates = [100 * r["successes"] / r["trials"] for r in row["tasks"].values()]
+        rates = [success_percent(r) for r in row["tasks"].values()]
         scores = [row["tasks"][t]["metrics"].get("wiping_score") for t in WIPING_TASKS if t in row["tasks"]]
         scores = [s for s in scores if s is not None]
         ranked.append((sum(rates) / len(rates), sum(scores) / len(scores) if scores else float("-inf"), method,
@@ -73,7 +70,7 @@ def leaderboard(folders):
                   csv_columns=["rank", "method", "profile", "config_hash", "code_versions", "tasks"]
                   + [f"{t}_sr" for t in tasks] + ["avg_sr", "wiping_score"])
     for rank, (avg, score, method, profile, config, row) in enumerate(ranked, 1):
-        srs = {t: 100 * r["successes"] / r["trials"] for t, r in row["tasks"].items()}
+        srs = {t: success_percent(r) for t, r in row["tasks"].items()}
         code = ", ".join(sorted(row["code"]))
         has_score = score != float("-inf")
         table.add([str(rank), method_label(method), profile, config, code, str(len(srs))]

@@ -8,6 +8,8 @@
 
 Every cell comes from a summary's record (`phaforce-bench eval`'s <name>.summary.json: the run record names the
 method, profile and task); the paper's numbers (phaforce_bench.reporting.paper_results) are separate tables, never mixed in.
+A table's rows are the methods in its records, each under the label, in the order and in the tables its Policy class
+declares (label, table_order, tables; found through the registry, so an outside method is a row like the project's).
 Success-rate cells carry the 95 % Wilson interval in Markdown and CSV (20 trials make them wide); LaTeX, like the
 paper, prints the rate alone.
 """
@@ -19,16 +21,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from phaforce_bench.reporting import paper_results
+from phaforce_bench.reporting.summary import SUMMARY_GLOB, RecordError, read_summary, trials_path
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
 TASK_LABELS = {"charger": "Charger", "usb": "USB", "drawer": "Drawer", "wipe-id": "Wipe-ID", "wipe-ood": "Wipe-OOD"}
-METHOD_LABELS = {"dp": "DP", "dp_force": "DP (force-concat)", "rdp": "RDP", "phaforce": "PhaForce",
-                 "phaforce_wo_pb": "PhaForce (w/o PB)", "phaforce_wo_ori": "PhaForce (w/o ORI)",
-                 "phaforce_wo_fast": "PhaForce (w/o Fast)"}
-MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
-WIPING_METHODS = ("dp", "dp_force", "rdp", "phaforce_wo_fast", "phaforce")
-ABLATION_METHODS = ("phaforce_wo_pb", "phaforce_wo_ori", "phaforce_wo_fast", "phaforce")
 MISSING = "-"
 
 
@@ -50,22 +47,12 @@ class Table:
         self.values.append(values)
 
 
-class RecordError(ValueError):
-    """A summary file that cannot be read into a table (named, with what was expected)."""
-
-
 def load_summaries(paths):
     """{(method, profile): {task: results}} of `eval` summary files; a second evaluation of one (method, profile,
     task) or a summary without a run record is an error naming the file."""
     out = {}
     for path in sorted(Path(p) for p in paths):
-        try:
-            record = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise RecordError(f"{path}: not a readable summary JSON ({e})") from None
-        if "run" not in record or "results" not in record:
-            raise RecordError(f"{path}: no run record (written before records existed): re-run the evaluation")
-        run, results = record["run"], record["results"]
+        run, results = read_summary(path)
         key = (run["method"], run.get("profile") or "?")
         if run["task"] in out.setdefault(key, {}):
             raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
@@ -79,7 +66,7 @@ def load_outcomes(paths):
     pairs ("-" in the paired table); trials that cannot be read are an error naming the file."""
     out = {}
     for path in sorted(Path(p) for p in paths):
-        trials = path.with_name(path.name.replace(".summary.json", ".jsonl"))
+        trials = trials_path(path)
         if not trials.exists():
             continue
         try:
@@ -104,8 +91,41 @@ def _by_method(summaries, profile=None):
     return {m: by_task for (m, p), by_task in summaries.items() if p == profile}
 
 
+def _method_class(method):
+    """The registered Policy subclass called `method`, or None: a record outlives its method's registration."""
+    from phaforce_bench.core.registry import method_class
+
+    try:
+        return method_class(method)
+    except ValueError:
+        return None
+
+
 def method_label(method):
-    return METHOD_LABELS.get(method, method)
+    """The row label the method declares (Policy.label); a method no longer registered shows its name."""
+    cls = _method_class(method)
+    return cls.label if cls is not None else method
+
+
+def method_tables(method):
+    """The paper's tables that list the method's row (Policy.tables); an unregistered one's: the default."""
+    cls = _method_class(method)
+    if cls is None:
+        from phaforce_bench.core.policy.base import Policy
+
+        cls = Policy
+    return cls.tables
+
+
+def _row_key(method):
+    """The declared table_order (the project's methods, in the paper's order), then every other method by name."""
+    order = getattr(_method_class(method), "table_order", None)
+    return (order is None, order or 0, method)
+
+
+def table_rows(methods, table):
+    """The methods among `methods` whose row `table` ("main", "wiping", "ablation") lists, in row order."""
+    return sorted((m for m in methods if table in method_tables(m)), key=_row_key)
 
 
 def _sr(results):
@@ -134,26 +154,20 @@ def _rate_cells(method, by_task, tasks, values):
     return row, latex, rates
 
 
-def _ordered(methods, wanted):
-    """The paper's rows in its order, then any other method present (e.g. one registered from outside) by name;
-    the ablation variants appear only in the tables that list them."""
-    others = set(methods) - set(wanted) - set(ABLATION_METHODS)
-    return list(wanted) + sorted(others)
-
-
 def all_rows(methods):
-    """Rows of the tables that list every evaluated method (failure modes, paired comparisons, the SR bars): the
-    paper's main rows, any other method, then PhaForce's variants among `methods`."""
-    main = _ordered(methods, MAIN_METHODS)
-    return main + [m for m in ABLATION_METHODS if m in methods and m not in main]
+    """Rows of the tables that list every evaluated method (failure modes, paired comparisons, sweeps, the SR
+    bars): the main table's rows among `methods`, then the others (PhaForce's variants), each in row order."""
+    main = table_rows(methods, "main")
+    return main + sorted(set(methods) - set(main), key=_row_key)
 
 
 def main_table(summaries, profile=None, methods=None, name="main", what="Success rate (%) per task"):
     """The paper's Table "main": success rate (%) per task and the average (over the five tasks, "-" if one is
-    missing), with the Wilson interval in brackets. With methods=ABLATION_METHODS and another name: the same
-    layout for PhaForce's variants on every task they were evaluated on (table "variants")."""
+    missing), with the Wilson interval in brackets; one row per evaluated method that declares "main" in its
+    Policy.tables. With the ablation rows as `methods` and another name: the same layout for PhaForce's variants
+    on every task they were evaluated on (table "variants")."""
     by_method = _by_method(summaries, profile)
-    methods = _ordered(by_method, MAIN_METHODS) if methods is None else list(methods)
+    methods = table_rows(by_method, "main") if methods is None else list(methods)
     counts = sorted({r["trials"] for m in methods for r in by_method.get(m, {}).values()})
     trials = f"{counts[0]} trials each" if len(counts) == 1 else "trials per cell as recorded"
     table = Table(name, f"{what}, {trials}; [95 % Wilson interval].",
@@ -183,7 +197,7 @@ def wiping_table(summaries, task, profile=None, methods=None):
     """The paper's wiping table for `task` (wipe-id / wipe-ood): SR, wiping score, mean F_n, over- and
     under-pressure ratios (score and under-pressure "-" where SR = 0, as the paper prints them)."""
     by_method = _by_method(summaries, profile)
-    methods = _ordered(by_method, WIPING_METHODS) if methods is None else list(methods)
+    methods = table_rows(by_method, "wiping") if methods is None else list(methods)
     table = Table(f"wiping_{task}", f"{TASK_LABELS.get(task, task)}: success rate (%), wiping score, mean normal force "
                   f"F_n (N) and the share of wiping steps above 25 N (over) and below 2.5 N (under).",
                   ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
@@ -213,7 +227,7 @@ def ablation_table(summaries, profile=None):
                   ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"],
                   csv_columns=["method"] + [f"{t}_{k}" for t in ("usb", "wipe-ood") for k in RATE_KEYS]
                   + ["wipe-ood_wiping_score"])
-    for method in ABLATION_METHODS:
+    for method in table_rows(by_method, "ablation"):
         by_task, values = by_method.get(method, {}), {"method": method}
         row, latex, _ = _rate_cells(method, by_task, ("usb", "wipe-ood"), values)
         ood = by_task.get("wipe-ood")
@@ -332,8 +346,7 @@ def sweep_table(points, param, task):
                   ["Method"] + [f"{param}={v:g}" for v in values],
                   csv_columns=["method"] + [f"{k}@{v:g}" for v in values for k in ("sr", "sr_lo", "sr_hi",
                                                                                  "mean_normal_force")])
-    wanted = [m for m in dict.fromkeys(MAIN_METHODS + ABLATION_METHODS) if m in methods]  # phaforce once
-    for method in _ordered(methods, wanted):
+    for method in all_rows(methods):
         row, values_row = [method_label(method)], {"method": method}
         for v in values:
             results = next((tasks[task] for (m, _), tasks in points[v].items() if m == method and task in tasks), None)
@@ -430,13 +443,13 @@ def summary_files(paths):
     files = []
     for path in map(Path, paths):
         if path.is_dir():
-            files += sorted(path.glob("eval_*.summary.json"))
+            files += sorted(path.glob(SUMMARY_GLOB))
         elif path.exists():
             files.append(path)
         else:
             raise RecordError(f"{path}: no such summary file or results folder")
     if not files:
-        raise RecordError(f"no eval_*.summary.json in {[str(p) for p in paths]}")
+        raise RecordError(f"no {SUMMARY_GLOB} in {[str(p) for p in paths]}")
     return files
 
 
@@ -460,7 +473,8 @@ def all_tables(summaries, profile=None, outcomes=None):
     order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
     task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step and, with `outcomes` (load_outcomes), PhaForce's paired
     comparisons."""
-    variants = main_table(summaries, profile, methods=ABLATION_METHODS, name="variants",
+    variants = main_table(summaries, profile, methods=table_rows(_by_method(summaries, profile), "ablation"),
+                          name="variants",
                           what="PhaForce and its variants: success rate (%) per task")
     ours = [main_table(summaries, profile)]
     ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),

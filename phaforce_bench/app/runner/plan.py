@@ -25,8 +25,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from phaforce_bench.core.registry import get_task, method_class
+from phaforce_bench.reporting.summary import summary_path
 
 ALL_TASKS = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
+# What a run profile trains by default, the run's choice: the tables' rows come from each Policy's declarations.
 MAIN_METHODS = ("dp", "dp_force", "rdp", "phaforce")
 # The paper's ablation table is on usb and Wipe-OOD; its wiping tables also list w/o Fast on both wiping tasks.
 ABLATIONS = {"phaforce_wo_pb": ("usb", "wipe-ood"), "phaforce_wo_ori": ("usb", "wipe-ood"),
@@ -220,7 +222,7 @@ def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options):
     return Job(kind, name, ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"),
                             "--task", task, "--trials", str(trials), "--seed", str(seed), "--out", str(jsonl),
                             *options],
-               done=jsonl.with_name(jsonl.name.replace(".jsonl", ".summary.json")),
+               done=summary_path(jsonl),
                needs=(_fit_job_name(method, demo),), task=task, method=method)
 
 

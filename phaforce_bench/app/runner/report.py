@@ -20,6 +20,7 @@ from pathlib import Path
 from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
 from phaforce_bench.lib.machine import machine_description
 from phaforce_bench.reporting.plots import plot_force_histograms, plot_success_rates, plot_sweep
+from phaforce_bench.reporting.summary import RUN, SUMMARY_GLOB, read_summary
 from phaforce_bench.reporting.tables import (RecordError, all_rows, all_tables, load_outcomes, load_summaries, main_table,
                                    sweep_table, to_markdown, write_tables)
 from phaforce_bench.lib.version import code_version, recorded_version
@@ -48,11 +49,11 @@ def check_results_folder(out, profile):
     from phaforce_bench.core.executor import EXECUTOR_VERSION
     from phaforce_bench.core.registry import get_task
 
-    for summary in sorted(out.glob("eval/eval_*.summary.json")) + sorted(out.glob("sweeps/*/eval_*.summary.json")):
+    for summary in sorted(out.glob(f"eval/{SUMMARY_GLOB}")) + sorted(out.glob(f"sweeps/*/{SUMMARY_GLOB}")):
         try:
-            run = json.loads(summary.read_text())["run"]
-        except (OSError, json.JSONDecodeError, KeyError) as e:
-            raise ValueError(f"{summary}: not a readable eval summary ({e}); delete it to evaluate again") from None
+            run, _ = read_summary(summary)
+        except RecordError as e:
+            raise ValueError(f"{e}; delete it to evaluate again") from None
         if "task_version" not in run:  # before records carried it: nothing says which task it evaluated
             raise ValueError(f"{summary}: no task_version in its run record: its trials are not comparable with new "
                              f"ones; move {out} aside or use another --out")
@@ -93,18 +94,18 @@ def update_run_record(out, profile, command, timing, session=None):
 
 
 def _checkpoint_sha(summary_file):
-    return json.loads(Path(summary_file).read_text()).get("run", {}).get("checkpoint_sha256")
+    return json.loads(Path(summary_file).read_text()).get(RUN, {}).get("checkpoint_sha256")
 
 
 def sweep_tables(out, profile):
     """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/, from the sweep records of
     policies that out/eval evaluated (the same checkpoint file): a sweep of policies since retrained, e.g. one
     committed beside a fresh clone's new training, is left out rather than mixed in."""
-    current = {_checkpoint_sha(f) for f in Path(out, "eval").glob("eval_*.summary.json")}
+    current = {_checkpoint_sha(f) for f in Path(out, "eval").glob(SUMMARY_GLOB)}
     points = {}  # param -> value -> summaries
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
-        files = [f for f in sorted(folder.glob("eval_*.summary.json")) if _checkpoint_sha(f) in current]
+        files = [f for f in sorted(folder.glob(SUMMARY_GLOB)) if _checkpoint_sha(f) in current]
         if files:
             points.setdefault(param, {})[float(value)] = load_summaries(files)
     tables = []
@@ -124,7 +125,7 @@ def write_report(out, profile):
     """Tables and summary.md from out/eval's records; returns the summary's Markdown ("" without records)."""
     out = Path(out)
     copy_configs(out)
-    files = sorted((out / "eval").glob("eval_*.summary.json"))
+    files = sorted((out / "eval").glob(SUMMARY_GLOB))
     if not files:
         return ""
     try:

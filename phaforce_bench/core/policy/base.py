@@ -188,6 +188,23 @@ class Policy(nn.Module):
     # Optional SequenceDataset fields the method trains on, beyond obs / action / action_is_pad:
     # "labels" (contact, phase), "label_targets" (contact_target, phase_target), "wrench_future".
     dataset_fields: tuple = ()
+    # How the tables show the method (phaforce_bench.reporting reads these through the registry):
+    label: ClassVar[str] = ""  # its row label, e.g. "DP (force-concat)"; the method's name where not set
+    # Its place among the rows: the project's methods number the paper's order; None (any other method) comes
+    # after them, by name.
+    table_order: ClassVar[Optional[int]] = None
+    # Which of the paper's tables list its row: "main" (Table main), "wiping" (the Wipe-ID / Wipe-OOD tables),
+    # "ablation" (Table ablation and the variants table). The tables of every evaluated method (failure modes,
+    # seated, paired comparisons, sweeps) list it whatever it declares.
+    tables: ClassVar[tuple] = ("main", "wiping")
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # A subclass that names a new method (e.g. dp_force from dp) does not take over its parent's row.
+        if "name" in cls.__dict__:
+            for attr, default in (("label", cls.name), ("table_order", None), ("tables", Policy.tables)):
+                if attr not in cls.__dict__:
+                    setattr(cls, attr, default)
 
     def __init__(self, config, shapes, task=None):
         """shapes: observation key -> per-step shape, e.g. {"object_state": (5,), "wrench_hist": (36, 6)}.

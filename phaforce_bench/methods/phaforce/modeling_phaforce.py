@@ -36,6 +36,9 @@ SLOW_MODULES = ("visual_encoder", "visual_proj", "force_encoder", "fusion", "hea
 
 class PhaForcePolicy(Policy):
     name = "phaforce"
+    label = "PhaForce"
+    table_order = 70  # last, after its variants (the paper's ablation table)
+    tables = ("main", "wiping", "ablation")
     config_class = PhaForceConfig
     has_corrector = True  # CAP runs at f_c in every variant (it schedules Fast and is recorded); Fast when use_fast
     dataset_fields = ("label_targets", "teacher_targets", "action_history")
@@ -175,6 +178,9 @@ class PhaForceWoPB(PhaForcePolicy):
     """w/o PB: p_t replaced by the uniform 1/K in training and at test (the gates, the route, the teacher mix)."""
 
     name = "phaforce_wo_pb"
+    label = "PhaForce (w/o PB)"
+    table_order = 40
+    tables = ("ablation",)
     config_class = PhaForceWoPBConfig
 
 
@@ -182,6 +188,9 @@ class PhaForceWoORI(PhaForcePolicy):
     """w/o ORI: the cross-attention output Delta_t replaces the fused token v'_t as the diffusion condition."""
 
     name = "phaforce_wo_ori"
+    label = "PhaForce (w/o ORI)"
+    table_order = 50
+    tables = ("ablation",)
     config_class = PhaForceWoORIConfig
 
 
@@ -189,6 +198,9 @@ class PhaForceWoFast(PhaForcePolicy):
     """w/o Fast: no Fast corrector; CAP still runs at f_c (it gates Slow and is recorded)."""
 
     name = "phaforce_wo_fast"
+    label = "PhaForce (w/o Fast)"
+    table_order = 60
+    tables = ("wiping", "ablation")  # the paper's wiping tables list w/o Fast too
     config_class = PhaForceWoFastConfig
     derived_from = PhaForcePolicy.name  # its two stages are PhaForce's, bit for bit: see without_fast
 
