@@ -4,7 +4,7 @@
 # Each task's declaration says which task's demonstrations train its policy (TaskSpec.train_task:
 # Wipe-OOD is evaluated with the policy trained on wipe-id demonstrations, the paper's protocol).
 # phaforce_wo_fast is not trained again: it is derived from the finished phaforce run of the same task
-# (the same CAP and Slow networks, bit for bit; benchmarks/derive_wo_fast.py).
+# (the same CAP and Slow networks, bit for bit; python -m phaforce_bench.app.runner.derive).
 # With CURVES=1 the checkpoints the profile keeps along the way (policy_step<N>.pt) are evaluated too,
 # into results/learning/ (the learning curves: benchmarks/plot_learning_curves.py).
 # Resumable: a finished run or evaluation is skipped, an interrupted training run or evaluation resumes.
@@ -20,7 +20,7 @@ for task in $tasks; do
   demo=$(python -c "from phaforce_bench.core.registry import get_task; print(get_task('$task').demo_task)")
   out=runs/${method}_${demo}
   if [ -f "$out/done" ]; then :
-  elif [ "$method" = phaforce_wo_fast ]; then python benchmarks/derive_wo_fast.py "runs/phaforce_${demo}" "$out"
+  elif [ "$method" = phaforce_wo_fast ]; then python -m phaforce_bench.app.runner.derive phaforce_wo_fast "runs/phaforce_${demo}" "$out"
   elif [ -f "$out/train_state.pt" ]; then phaforce-bench train --method "$method" --task "$demo" --data "data/$demo.hdf5" --profile cpu --out "$out" --resume
   else phaforce-bench train --method "$method" --task "$demo" --data "data/$demo.hdf5" --profile cpu --out "$out"
   fi

@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # (Re)fill the generated blocks (between <!-- NAME --> markers) of BENCHMARKS.md and README.md from the current records
 cd "$(dirname "$0")/.."
-python benchmarks/eval_table.py results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
-python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
-python benchmarks/rdp_mechanisms.py --table results/rdp/mechanisms_*.json > /tmp/rdp_mech_table.md
-python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood > /tmp/pb_table.md 2>/dev/null
+phaforce-bench diag eval-table results/eval_*.summary.json > /tmp/results_table.md 2>/dev/null
+phaforce-bench diag mechanisms --table results/phaforce/mechanisms_*.json > /tmp/mech_table.md
+phaforce-bench diag mechanisms --table results/rdp/mechanisms_*.json > /tmp/rdp_mech_table.md
+phaforce-bench diag pb-isolation --table usb wipe-id wipe-ood > /tmp/pb_table.md 2>/dev/null
 python -c "
 from pathlib import Path
 from phaforce_bench.reporting.tables import failure_mode_table, load_summaries, to_markdown
 print(to_markdown(failure_mode_table(load_summaries(Path('results').glob('eval_*.summary.json')))))" > /tmp/modes.md 2>/dev/null
-{ python benchmarks/paired.py phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori rdp; do
-    python benchmarks/paired.py phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
+{ phaforce-bench diag paired phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori rdp; do
+    phaforce-bench diag paired phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
 [ -f results/cpu/summary.md ] && python benchmarks/readme_results.py results/cpu > /tmp/cpu_run.md
 python - <<'PY'
 import os

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.slow
 DEMOS = 80
 TRAINING_SEEDS = (0, 1, 2, 3)  # demonstration seeds (collect uses seeds 0..DEMOS-1)
 # m: the first close within this of where the same seed's expert closed. Measured with the recipe
-# (benchmarks/trace_gripper.py runs/dp_drawer/policy.pt drawer data/drawer.hdf5 0 1 2 3): 13, 9, 5 and 49 mm
+# (phaforce-bench diag trace-gripper --checkpoint runs/dp_drawer/policy.pt --task drawer --data data/drawer.hdf5 --seeds 0-3): 13, 9, 5 and 49 mm
 # (seed 3 dips early, then grasps and opens the drawer); before the fix 96-158 mm.
 NEAR_THE_EXPERTS_CLOSE = 0.06
 

@@ -18,6 +18,7 @@ Bad values exit with status 2 and a message naming the option.
 
 import argparse
 import importlib
+import inspect
 import sys
 
 # verb -> (module of phaforce_bench.app, one line of help), in the order `--help` lists them. Only the module of the
@@ -41,15 +42,20 @@ VERBS = {
 }
 
 
-def build_parser(verbs=None):
-    """The parser, with the arguments of `verbs` (default: every verb; main() passes only the one it runs)."""
+def build_parser(verbs=None, argv=None):
+    """The parser, with the arguments of `verbs` (default: every verb; main() passes only the one it runs).
+
+    argv: the command line, handed to a verb with verbs of its own (diag) so it imports only the one named."""
     parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     for verb, (name, text) in VERBS.items():
         p = sub.add_parser(verb, help=text, description=text)
         if verbs is None or verb in verbs:
             module = importlib.import_module(f"phaforce_bench.app.{name}")
-            module.add_arguments(p)
+            if "argv" in inspect.signature(module.add_arguments).parameters:
+                module.add_arguments(p, argv=None if argv is None else argv[argv.index(verb) + 1:])
+            else:
+                module.add_arguments(p)
             p.set_defaults(func=module.main)
     return parser
 
@@ -57,7 +63,7 @@ def build_parser(verbs=None):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
-    args = build_parser(verbs=[verb]).parse_args(argv)
+    args = build_parser(verbs=[verb], argv=argv).parse_args(argv)
     try:
         args.func(args)
     except (ValueError, FileNotFoundError, ModuleNotFoundError) as e:

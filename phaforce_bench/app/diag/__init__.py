@@ -6,15 +6,38 @@ Each diagnostic is a module of this package with `add_arguments(parser)` and `ma
 
 import importlib
 
-DIAGNOSTICS = {}
+DIAGNOSTICS = {
+    "mechanisms": ("mechanisms", "a PhaForce or RDP run's modules on its held-out demos: CAP anticipation, Fast vs "
+                                 "teacher; RDP tokenizer reconstruction, wrench swap"),
+    "compare-records": ("compare_records", "do two folders of evaluation records agree trial by trial (the "
+                                           "reproducibility check; exit 1 if not)"),
+    "paired": ("paired", "two methods on the same seeds: trials only one solved, McNemar's exact p, per task"),
+    "eval-table": ("eval_table", "Markdown table of eval summaries of any profiles and tasks, with failures by phase"),
+    "trace-wipe": ("trace_wipe", "where on the board a wiping policy is when the wipe is (or should be) over"),
+    "trace-fast": ("trace_fast", "does the Fast corrector absorb a raised board: F_n, belief, p_c and xi_z while "
+                                 "pressing"),
+    "cap-cues": ("cap_cues", "what CAP reads to say 'in contact': p_c on frames without force or at the demo height"),
+    "trace-seated": ("trace_seated", "how hard a policy presses a plug it has seated, and whether it stays seated"),
+    "trace-gripper": ("trace_gripper", "where a policy first commands a close, against its demonstrations' closes"),
+    "openloop-gripper": ("openloop_gripper", "the widths a policy's chunks command on its demonstrations' own frames"),
+    "sweep-failures": ("sweep_failures", "where a sweep's cells without a success stop: phase reached, pressing, "
+                                         "reruns' end state"),
+    "rdp-held-wrench": ("rdp_held_wrench", "RDP without its reactive path: each chunk decoded once with the wrench "
+                                           "held, evaluated"),
+    "pb-isolation": ("pb_isolation", "PhaForce's phase belief in the Slow gates vs the Fast route, composed from "
+                                     "PhaForce and w/o PB"),
+}
 
 
-def add_arguments(p):
+def add_arguments(p, argv=None):
+    """argv: the words after `diag`; only the diagnostic they name is imported (None: every one, for --help tests)."""
+    chosen = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
     sub = p.add_subparsers(dest="diagnostic", required=True, metavar="NAME")
     for name, (module, text) in DIAGNOSTICS.items():
         q = sub.add_parser(name, help=text, description=text)
         q.set_defaults(diag_module=module)
-        importlib.import_module(f"phaforce_bench.app.diag.{module}").add_arguments(q)
+        if argv is None or name == chosen:
+            importlib.import_module(f"phaforce_bench.app.diag.{module}").add_arguments(q)
 
 
 def main(args):

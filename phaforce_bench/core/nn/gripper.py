@@ -2,7 +2,7 @@
 
 Diffusion over the width channel blends the demonstrations' two gripper modes (open / closed): on
 their own observations, sampled chunks command widths well below "open" while the demonstrations
-hold it open (benchmarks/openloop_gripper.py). Predicting the level as a class from the same condition
+hold it open (phaforce-bench diag openloop-gripper). Predicting the level as a class from the same condition
 keeps the gripper command one of the declared levels, chosen by argmax, never in between.
 
     logits = GripperLevelHead(cond)          cond (B, D) -> (B, H_a, K)

@@ -1,8 +1,6 @@
 """RDP's tokenizer measured on held-out demonstrations (the validation demos of the run's own 90/10 split): does it
-reconstruct chunks, and does its decoder use the force it is given?
-
-    python benchmarks/rdp_mechanisms.py runs/rdp_usb data/usb.hdf5 [--out results/rdp/mechanisms_usb.json]
-    python benchmarks/rdp_mechanisms.py --table results/rdp/mechanisms_*.json    # the Markdown table
+reconstruct chunks, and does its decoder use the force it is given? Run by `phaforce-bench diag mechanisms`
+(mechanisms.py) for an RDP run.
 
 Reconstruction: each held-out chunk is encoded (posterior mean) and decoded with its own recorded wrench; the
 error of the decoded chunk in millimetres (TCP position), degrees (TCP rotation) and millimetres of gripper width.
@@ -19,9 +17,6 @@ import torch
 
 from phaforce_bench.core.data import SequenceDataset, split_demos
 from phaforce_bench.lib.geometry import rot6d_to_mat
-from phaforce_bench.core.policy import load_policy
-
-import mechanisms_cli  # benchmarks/mechanisms_cli.py, beside this script
 
 CONTACT_CHANGE_N = 5.0  # chunks whose wrench swap changes the force by more than this (mean |F| difference)
 
@@ -36,10 +31,13 @@ def pose_distance(a, b):
 
 
 @torch.no_grad()
-def measure(run, data, seed=0):
-    policy, meta = load_policy(Path(run) / "policy.pt")
+def measure(policy, run, data, seed=0):
+    """The measurements of `policy` (loaded from the run folder `run`) on the held-out demos of `data`, as a dict."""
     c = policy.config
     _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.app.train)
+    if len(val) < 2:  # the swap needs a chunk of another held-out episode
+        raise ValueError(f"--data {data}: the run's held-out split holds {len(val)} demonstration(s); the wrench swap "
+                         f"pairs chunks of two held-out episodes (10 % are held out: 15 or more demos give two)")
     dataset = SequenceDataset(data, task=policy.task, obs_mode=c.obs_mode, cameras=c.cameras, n_obs_steps=1,
                               horizon=c.horizon, wrench_window=c.wrench_window, gripper_obs=c.gripper_obs, demos=val,
                               fields=("wrench_future",))
@@ -84,7 +82,3 @@ def table(paths):
                     f"{d['recon_rot_deg']:.2f} deg / {d['recon_width_mm']:.1f} mm | {d['swap_pos_mm']:.1f} mm / "
                     f"{d['swap_rot_deg']:.2f} deg / {d['swap_width_mm']:.1f} mm | {changed} |")
     return "\n".join(rows)
-
-
-if __name__ == "__main__":
-    mechanisms_cli.main(measure, table, "rdp_mechanisms.py", __doc__.split("\n")[0])

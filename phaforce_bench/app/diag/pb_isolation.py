@@ -1,6 +1,6 @@
 """Where does the phase belief cost PhaForce? PhaForce w/o PB (the uniform 1/K everywhere) beat the full
 method on usb and wiping; the belief enters twice -- the Slow head gates g^head = sigmoid(MLP(p_t)) and the
-Fast route / teacher mix sum_k p_t^(k) B_k -- and this script separates the two.
+Fast route / teacher mix sum_k p_t^(k) B_k -- and this diagnostic separates the two.
 
 Both runs share CAP bit for bit (stage 1 does not depend on the belief setting; checked here), and the Fast
 stage trains on CAP and the demonstrations only (h_t^slow is the demos' own actions), so the Slow planner of
@@ -15,29 +15,45 @@ belief also shrinks the correction (each channel gets 1/K of c_t for each phase 
 what helps.
 
 Each is evaluated on the same 20 seeds as the registered methods (records results/diagnostics/eval_<variant>_<task>.jsonl,
-compared by `python benchmarks/paired.py phaforce diagnostics/<variant>`):
+compared by `phaforce-bench diag paired phaforce diagnostics/<variant>`); RUNS holds phaforce_<task>/ and
+phaforce_wo_pb_<task>/:
 
-    python benchmarks/pb_isolation.py usb [--trials 20 --seed 1000]
-    python benchmarks/pb_isolation.py wipe-id wipe-ood
-    python benchmarks/pb_isolation.py --table usb wipe-id wipe-ood     # the Markdown table of the records
+    phaforce-bench diag pb-isolation --task usb [--runs runs] [--seeds 1000-1019]
+    phaforce-bench diag pb-isolation --task wipe-id wipe-ood
+    phaforce-bench diag pb-isolation --table usb wipe-id wipe-ood     # the Markdown table of the records
 """
 
-import argparse
 import json
-import shlex
-import sys
 from pathlib import Path
 
 import torch
 
-from phaforce_bench.app.evaluate import evaluate, summary_path
+from phaforce_bench.app.diag.probe import add_env_argument, add_out_argument, check_out, env_overrides, seed_list, \
+    write_rows
+from phaforce_bench.app.diag.rdp_held_wrench import add_records_argument, contiguous, trial_rows
+from phaforce_bench.app.options import command_record
 from phaforce_bench.methods.phaforce.modeling_phaforce import SLOW_MODULES, PhaForcePolicy
-from phaforce_bench.core.policy import load_policy
-from phaforce_bench.core.registry import get_task
 
 VARIANTS = {"slow_learned_fast_uniform": ("learned", "uniform"), "slow_uniform_fast_learned": ("uniform", "learned"),
             "slow_learned_fast_learned": ("learned", "learned")}  # the last rebuilds PhaForce: a check of the split
 SOURCE = {"learned": "phaforce", "uniform": "phaforce_wo_pb"}
+
+
+def add_arguments(p):
+    p.add_argument("--task", nargs="+", metavar="TASK", help="evaluate the variants on these tasks")
+    p.add_argument("--table", nargs="+", metavar="TASK", help="instead, print the Markdown table of the records "
+                                                              "of these tasks (registered methods and variants)")
+    p.add_argument("--runs", default="runs", metavar="DIR", help="where phaforce_<task>/ and phaforce_wo_pb_<task>/ "
+                                                                 "are (default runs)")
+    p.add_argument("--results", default="results", metavar="DIR", help="--table: the registered methods' records "
+                                                                       "and diagnostics/ (default results)")
+    p.add_argument("--seeds", type=seed_list, default=seed_list("1000-1019"), metavar="SEEDS",
+                   help="a range of seeds, e.g. 1000-1019 (the default)")
+    p.add_argument("--variants", nargs="*", default=list(VARIANTS)[:2], choices=list(VARIANTS))
+    p.add_argument("--fast-scale", type=float, help="also PhaForce with delta_xi_t scaled by this at test time")
+    add_records_argument(p)
+    add_env_argument(p)
+    add_out_argument(p)
 
 
 class PhaForceSplitBelief(PhaForcePolicy):
@@ -68,13 +84,17 @@ class PhaForceSplitBelief(PhaForcePolicy):
 
 
 def compose(demo_task, slow_belief, fast_belief, runs=Path("runs"), fast_scale=1.0):
-    paths = {b: runs / f"{SOURCE[b]}_{demo_task}" / "policy.pt" for b in (slow_belief, fast_belief)}
+    """The Slow modules of the `slow_belief` run and the Fast corrector of the `fast_belief` run, on their shared CAP;
+    (policy, {belief: the checkpoint it came from})."""
+    from phaforce_bench.core.policy import load_policy
+
+    paths = {b: Path(runs) / f"{SOURCE[b]}_{demo_task}" / "policy.pt" for b in (slow_belief, fast_belief)}
     loaded = {b: load_policy(p)[0] for b, p in paths.items()}
     slow_src, fast_src = loaded[slow_belief], loaded[fast_belief]
     a, b = slow_src.state_dict(), fast_src.state_dict()
     for key in a:
         if key.startswith(("cap.", "normalizer.")) and not torch.equal(a[key], b[key]):
-            raise SystemExit(f"{paths[slow_belief]} and {paths[fast_belief]} differ in {key}: not the same CAP")
+            raise ValueError(f"{paths[slow_belief]} and {paths[fast_belief]} differ in {key}: not the same CAP")
     config = type(slow_src.config).from_dict({**slow_src.config.to_dict(), "phase_belief": "learned"})
     policy = PhaForceSplitBelief(config, slow_src.shapes, slow_src.task, slow_belief, fast_belief, fast_scale)
     state = {k: (b[k] if k.startswith("fast.") else a[k]) for k in a}
@@ -87,6 +107,7 @@ def compose(demo_task, slow_belief, fast_belief, runs=Path("runs"), fast_scale=1
 def table(tasks, results=Path("results")):
     """Successes of 20 per (Slow belief, Fast belief) on each task, from the registered methods' and the variants'
     records; "-" where a record is missing."""
+    results = Path(results)
     rows = [("learned", "learned", "phaforce", results / "eval_phaforce_{t}.summary.json"),
             ("learned", "uniform", "", results / "diagnostics" / "eval_slow_learned_fast_uniform_{t}.summary.json"),
             ("uniform", "learned", "", results / "diagnostics" / "eval_slow_uniform_fast_learned_{t}.summary.json"),
@@ -111,36 +132,34 @@ def table(tasks, results=Path("results")):
     return "\n".join(lines)
 
 
-def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["--table"]:
-        print(table(argv[1:]))
+def main(args):
+    if bool(args.task) == bool(args.table):
+        raise ValueError("give either --task TASK ... (evaluate the variants) or --table TASK ... (print their table)")
+    if args.table:
+        print(table(args.table, args.results))
         return
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("tasks", nargs="+")
-    p.add_argument("--variants", nargs="*", default=list(VARIANTS)[:2], choices=list(VARIANTS))
-    p.add_argument("--trials", type=int, default=20)
-    p.add_argument("--seed", type=int, default=1000)
-    p.add_argument("--fast-scale", type=float, help="also PhaForce with delta_xi_t scaled by this at test time")
-    p.add_argument("--out", default="results/diagnostics")
-    args = p.parse_args(argv)
+    from phaforce_bench.app.evaluate import evaluate, summary_path
+    from phaforce_bench.core.registry import get_task
+
+    seed, trials = contiguous(args.seeds)
+    check_out(args)
+    env = env_overrides(args)
     variants = {v: VARIANTS[v] + (1.0,) for v in args.variants}
     if args.fast_scale is not None:
         variants[f"fast_scaled_{args.fast_scale:g}"] = ("learned", "learned", args.fast_scale)
-    for name in args.tasks:
+    rows = []
+    for name in args.task:
         spec = get_task(name)
         for variant, (slow_belief, fast_belief, scale) in variants.items():
-            jsonl = Path(args.out) / f"eval_{variant}_{name}.jsonl"
+            jsonl = Path(args.records) / f"eval_{variant}_{name}.jsonl"
             if summary_path(jsonl).exists():
                 print(f"{summary_path(jsonl)} exists: skipped")
-                continue
-            policy, sources = compose(spec.demo_task, slow_belief, fast_belief, fast_scale=scale)
-            header = {"command": "python " + shlex.join(sys.argv), "variant": variant, "fast_scale": scale,
-                      "slow_from": sources[slow_belief], "fast_from": sources[fast_belief]}
-            summary = evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, header=header,
-                               meta={"profile": "cpu", "train_task": spec.demo_task, **header})
-            print(f"{variant} on {name}: {summary['successes']}/{args.trials} -> {jsonl}")
-
-
-if __name__ == "__main__":
-    main()
+            else:
+                policy, sources = compose(spec.demo_task, slow_belief, fast_belief, runs=args.runs, fast_scale=scale)
+                header = {**{k: v for k, v in command_record(None).items() if k != "results"}, "variant": variant,
+                          "fast_scale": scale, "slow_from": sources[slow_belief], "fast_from": sources[fast_belief]}
+                summary = evaluate(policy, spec, trials=trials, seed=seed, jsonl=jsonl, header=header,
+                                   meta={"profile": "cpu", "train_task": spec.demo_task, **header}, env_overrides=env)
+                print(f"{variant} on {name}: {summary['successes']}/{trials} -> {jsonl}")
+            rows += [{"task": name, "variant": variant, **r} for r in trial_rows(jsonl)]
+    write_rows(args, rows)

@@ -1,8 +1,6 @@
-"""PhaForce's modules measured on held-out demonstrations (the validation demos of the run's own 90/10 split,
-which it never trained on): does CAP anticipate, does Fast reproduce its teacher?
-
-    python benchmarks/phaforce_mechanisms.py runs/phaforce_usb data/usb.hdf5 [--out results/phaforce/...json]
-    python benchmarks/phaforce_mechanisms.py --table results/phaforce/mechanisms_*.json    # the Markdown table
+"""PhaForce's modules (and its variants') measured on held-out demonstrations, the validation demos of the run's own
+90/10 split, which it never trained on: does CAP anticipate, does Fast reproduce its teacher? Run by
+`phaforce-bench diag mechanisms` (mechanisms.py) for a PhaForce run.
 
 CAP: contact AUC of p_t^c against the future label y_t^c (OR over the next K_f steps, what it is trained on)
 and against the current contact label; phase accuracy of argmax p_t against phase_{t+delta} and against the
@@ -22,9 +20,6 @@ import torch
 from phaforce_bench.core.data import SequenceDataset, split_demos
 from phaforce_bench.methods.phaforce.corrector import RESIDUAL_SCALE, mixed_teacher, route
 from phaforce_bench.methods.phaforce.fusion import ALPHA_MAX, ALPHA_MIN, orthogonal_residual
-from phaforce_bench.core.policy import load_policy
-
-import mechanisms_cli  # benchmarks/mechanisms_cli.py, beside this script
 
 
 def auc(scores, labels):
@@ -47,8 +42,8 @@ def auc(scores, labels):
 
 
 @torch.no_grad()
-def measure(run, data):
-    policy, meta = load_policy(Path(run) / "policy.pt")
+def measure(policy, run, data):
+    """The measurements of `policy` (loaded from the run folder `run`) on the held-out demos of `data`, as a dict."""
     c = policy.config
     _, val = split_demos(data, val_fraction=0.1, seed=c.seed)  # the run's own split (phaforce_bench.app.train)
     opts = type(policy).dataset_options(c)
@@ -117,7 +112,3 @@ def table(paths):
                     f"{d['contact_auc_current']:.3f} | {d['phase_acc_future']:.3f} / {d['phase_acc_current']:.3f} | "
                     f"{fast} | {d['alpha']:.2f} | {d['injected_share_contact']:.2f} / {d['injected_share_free']:.2f} |")
     return "\n".join(rows)
-
-
-if __name__ == "__main__":
-    mechanisms_cli.main(measure, table, "phaforce_mechanisms.py", __doc__.split("\n")[0])

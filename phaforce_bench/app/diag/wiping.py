@@ -1,0 +1,25 @@
+"""What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame."""
+
+import numpy as np
+
+PRESSING_N = 3.0  # N: F_n above this is the sponge pressing the board (the erase threshold)
+Z = 2  # index of the height in proprio (TCP position first) and in the object state (sponge position first)
+
+
+def pressing(episode):
+    """(F_n (T,), the steps the sponge presses the board (T,) bool) of an episode."""
+    force = np.array([e["normal_force"] for e in episode.evaluations])
+    return force, force > PRESSING_N
+
+
+def first(flags):
+    """The first step where `flags` is true, or -1."""
+    idx = np.flatnonzero(flags)
+    return int(idx[0]) if len(idx) else -1
+
+
+def board_frame(points, board_pos, board_yaw):
+    """(T, 2) x y of `points` (T, >=2) in the board's frame (its centre, its yaw)."""
+    c, s = np.cos(board_yaw), np.sin(board_yaw)
+    d = np.asarray(points)[:, :2] - np.asarray(board_pos)[:2]
+    return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))

@@ -1,0 +1,253 @@
+"""The diagnostics (`phaforce-bench diag NAME`) run end to end on smoke-profile runs and write the rows they print.
+
+Two smoke runs serve them all: PhaForce on wipe-id and RDP on usb (two demonstrations, 20 training steps each). The
+policies act badly; what is checked is the rows' shape and the quantities' ranges. Episodes end after a few
+control steps (--env horizon=N) so the file stays short.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from phaforce_bench.app.cli import main as cli
+
+HORIZON = 30  # control steps per episode here (the tasks' own horizon is 720)
+SHORT = ["--env", f"horizon={HORIZON}"]
+
+
+@pytest.fixture(scope="module")
+def wipe(smoke_run):
+    return smoke_run("phaforce", "wipe-id")
+
+
+@pytest.fixture(scope="module")
+def usb(smoke_run):
+    return smoke_run("rdp", "usb")
+
+
+def diag(tmp_path, *argv):
+    """Run `phaforce-bench diag ARGV --out rows.json`; the JSON it wrote."""
+    out = tmp_path / "rows.json"
+    assert cli(["diag", *argv, "--out", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_seeds_option_reads_ranges_and_lists_and_names_itself_when_wrong(capsys):
+    from phaforce_bench.app.diag.probe import seed_list
+
+    assert seed_list("1000-1002,1007") == [1000, 1001, 1002, 1007]
+    for bad in ("1000-", "10-5", "1000,1000", "a"):
+        with pytest.raises(SystemExit) as e:
+            cli(["diag", "trace-wipe", "--checkpoint", "x.pt", "--task", "wipe-id", "--seeds", bad])
+        assert e.value.code == 2
+        assert "argument --seeds" in capsys.readouterr().err
+
+
+def test_env_option_refuses_a_parameter_the_task_lacks(wipe, capsys):
+    run, _ = wipe
+    argv = ["diag", "trace-wipe", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id", "--env", "socket_offset=1"]
+    assert cli(argv) == 2
+    assert "--env" in capsys.readouterr().err
+
+
+def test_probe_hook_sees_every_control_step_once(wipe):
+    # cap-cues indexes its per-call records by control step: one policy.correct call per step, in order
+    from phaforce_bench.app.diag.probe import Probe
+
+    run, _ = wipe
+    probe = Probe(run / "policy.pt", "wipe-id", {"horizon": 12})
+    probe.on_correct(lambda obs, slow_action, chunk_index, chunk: chunk_index)
+    ep, rec = probe.episode(1000)
+    assert len(probe.steps) == ep.length == 12
+    assert probe.steps == rec["chunk_index"]
+    probe.close()
+
+
+def test_trace_wipe_one_row_per_seed_with_milestones_inside_the_episode(wipe, tmp_path, capsys):
+    run, _ = wipe
+    out = diag(tmp_path, "trace-wipe", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+               "--seeds", "1000-1001", *SHORT)
+    assert out["diagnostic"] == "trace-wipe"
+    assert [r["seed"] for r in out["rows"]] == [1000, 1001]
+    for r in out["rows"]:
+        assert r["length"] == HORIZON
+        for key in ("held_at", "pressed_at", "erased_50_at", "erased_95_at", "lifted_after_wiping_at"):
+            assert -1 <= r[key] < HORIZON
+        assert [s["t"] for s in r["trace"]] == [0, 24]  # once a second
+        assert all(0.0 <= s["erased"] <= 1.0 and s["F_n"] >= 0.0 for s in r["trace"])
+    assert capsys.readouterr().out.count("board-frame TCP") == 4
+
+
+def test_trace_fast_one_row_per_board_height_and_seed(wipe, tmp_path):
+    run, _ = wipe
+    out = diag(tmp_path, "trace-fast", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+               "--board-raise", "0,0.02", "--seeds", "1000", *SHORT)
+    assert [(r["board_raise"], r["seed"]) for r in out["rows"]] == [(0.0, 1000), (0.02, 1000)]
+    for r in out["rows"]:
+        assert 0 <= r["pressing_steps"] <= HORIZON
+        if r["pressing_steps"]:
+            assert 0.0 <= r["contact_prob"] <= 1.0 and 0.0 <= r["at_bound"] <= 1.0 and r["F_n"] > 3.0
+
+
+def test_trace_fast_refuses_the_board_height_in_env(wipe, capsys):
+    run, _ = wipe
+    argv = ["diag", "trace-fast", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id", "--env", "board_raise=0.02"]
+    assert cli(argv) == 2
+    assert "--board-raise" in capsys.readouterr().err
+
+
+def test_cap_cues_probes_cap_on_the_pressing_steps(wipe, tmp_path):
+    run, _ = wipe
+    out = diag(tmp_path, "cap-cues", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+               "--board-raise", "0.02", "--seeds", "1000", *SHORT)
+    (r,) = out["rows"]
+    assert (r["board_raise"], r["seed"]) == (0.02, 1000) and 0 <= r["pressing_steps"] <= HORIZON
+    if r["pressing_steps"]:
+        assert all(0.0 <= r[k] <= 1.0 for k in ("contact_prob", "contact_prob_no_force", "contact_prob_demo_height"))
+
+
+def test_cue_probe_reads_force_and_height_edits_as_cap_does(wipe):
+    # the real frame's p_c is the very p_t^c the policy acted on (the executor's record of policy.correct)
+    from phaforce_bench.app.diag.cap_cues import CueProbe
+    from phaforce_bench.app.diag.probe import Probe
+
+    run, _ = wipe
+    probe = Probe(run / "policy.pt", "wipe-id", {"horizon": 6})
+    cues = CueProbe(probe.policy)
+    cues.board_raise = 0.02
+    probe.on_correct(cues)
+    _, rec = probe.episode(1000)
+    real = np.array([s[0] for s in probe.steps])
+    np.testing.assert_allclose(real, np.array(rec["contact_prob"], dtype=float), atol=1e-6)
+    assert all(0.0 <= p <= 1.0 for s in probe.steps for p in s)
+    probe.close()
+
+
+def test_cap_cues_refuses_a_policy_without_cap(usb, capsys):
+    run, _ = usb
+    assert cli(["diag", "cap-cues", "--checkpoint", str(run / "policy.pt"), "--task", "usb", "--seeds", "1000"]) == 2
+    assert "CAP" in capsys.readouterr().err
+
+
+def test_trace_seated_first_seating_inside_the_episode(usb, tmp_path):
+    run, _ = usb
+    out = diag(tmp_path, "trace-seated", "--checkpoint", str(run / "policy.pt"), "--task", "usb", "--seeds", "1000",
+               *SHORT)
+    (r,) = out["rows"]
+    assert r["seed"] == 1000 and -1 <= r["first_seated"] < HORIZON
+    if r["first_seated"] < 0:  # never seated: no post-seating force, no summary
+        assert r["F_z_median_after"] is None and out["summary"] is None
+    else:
+        assert r["F_z_min_after"] <= r["F_z_median_after"] and out["summary"]["seated"] == 1
+
+
+def test_trace_gripper_holds_a_close_against_the_demo_of_the_same_seed(wipe, tmp_path):
+    run, data = wipe
+    out = diag(tmp_path, "trace-gripper", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+               "--data", str(data), "--seeds", "0", *SHORT)  # seed 0 is demo_0's
+    (r,) = out["rows"]
+    assert r["seed"] == 0
+    if r["close"] is not None:
+        assert 0 <= r["close"]["step"] < HORIZON and r["demo"] == "demo_0" and r["distance_mm"] >= 0
+    # the expert picks the sponge: both demonstrations close, with the sponge between the pads
+    assert [e["demo"] for e in out["experts"]] == ["demo_0", "demo_1"]
+    assert all(e["close"]["step"] > 0 and e["close"]["width_after"] > 0.005 for e in out["experts"])
+
+
+def test_trace_gripper_names_a_missing_dataset(wipe, tmp_path, capsys):
+    run, _ = wipe
+    argv = ["diag", "trace-gripper", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+            "--data", str(tmp_path / "none.hdf5")]
+    assert cli(argv) == 2
+    assert "--data" in capsys.readouterr().err
+
+
+def test_openloop_gripper_one_row_per_demo_and_step_with_one_width_per_sample(wipe, tmp_path):
+    run, data = wipe
+    out = diag(tmp_path, "openloop-gripper", "--checkpoint", str(run / "policy.pt"), "--data", str(data),
+               "--demos", "demo_0", "demo_1", "--steps", "0", "40", "--samples", "2", "--inference-steps", "2")
+    assert [(r["demo"], r["t"]) for r in out["rows"]] == [("demo_0", 0), ("demo_0", 40), ("demo_1", 0), ("demo_1", 40)]
+    for r in out["rows"]:
+        assert len(r["sampled_width_min"]) == 2 and all(math.isfinite(w) for w in r["sampled_width_min"])
+        assert 0.0 <= r["demo_width_min"] <= 0.1  # the expert's width commands (m)
+
+
+def _sweep_record(seed, success, phase, metrics):
+    return {"seed": seed, "success": success, "phase_reached": phase, "metrics": metrics,
+            "run": {"method": "phaforce", "task": "wipe-ood"}}
+
+
+def test_sweep_failures_counts_a_zero_cell_and_reruns_its_half_erased_trial(wipe, tmp_path):
+    run, _ = wipe
+    results = tmp_path / "results"
+    (results / "runs").mkdir(parents=True)
+    (results / "runs" / "phaforce_wipe-id").symlink_to(run)
+    failed = [_sweep_record(1000, False, "wiping", {"wiping_score": 0.5, "mean_normal_force": 20.0,
+                                                    "over_pressure_ratio": 0.1}),
+              _sweep_record(1001, False, "pick", {"wiping_score": 0.0, "mean_normal_force": 0.0,
+                                                  "over_pressure_ratio": 0.0})]
+    solved = [_sweep_record(1000, True, "done", {"wiping_score": 1.0})]
+    for value, rows in (("0.03", failed), ("0", solved)):  # only the cell without a success is listed
+        folder = results / "sweeps" / f"board_raise={value}"
+        folder.mkdir(parents=True)
+        (folder / "eval_phaforce_wipe-ood.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = diag(tmp_path, "sweep-failures", "--results", str(results), "--rerun", "1", "--env", "horizon=12")
+    (r,) = out["rows"]
+    assert (r["value"], r["method"], r["trials"]) == (0.03, "phaforce", 2)
+    assert r["phase_reached"] == {"wiping": 1, "pick": 1}
+    assert (r["trials_pressing"], r["mean_F_n"], r["half_erased_failed"]) == (1, 20.0, 1)
+    (rerun,) = r["reruns"]
+    assert rerun["seed"] == 1000 and 0.0 <= rerun["erased"] <= 1.0 and -1 <= rerun["last_held"] < 12
+
+
+def test_rdp_held_wrench_writes_an_evaluation_record_of_its_seeds(usb, tmp_path):
+    run, _ = usb
+    records = tmp_path / "diagnostics"
+    out = diag(tmp_path, "rdp-held-wrench", "--checkpoint", str(run / "policy.pt"), "--task", "usb",
+               "--seeds", "1000", "--records", str(records), *SHORT)
+    assert [r["seed"] for r in out["rows"]] == [1000]
+    summary = json.loads((records / "eval_rdp_held_wrench_usb.summary.json").read_text())
+    assert summary["variant"] == "rdp_held_wrench" and summary["results"]["trials"] == 1
+    assert summary["run"]["env_overrides"] == {"horizon": HORIZON}
+
+
+def test_rdp_held_wrench_refuses_another_method_and_a_gap_in_the_seeds(wipe, usb, capsys):
+    argv = ["diag", "rdp-held-wrench", "--task", "wipe-id", "--checkpoint", str(wipe[0] / "policy.pt")]
+    assert cli([*argv, "--seeds", "1000"]) == 2
+    assert "--checkpoint" in capsys.readouterr().err
+    assert cli([*argv, "--seeds", "1000,1002"]) == 2
+    assert "--seeds" in capsys.readouterr().err
+
+
+def test_pb_isolation_learned_learned_rebuilds_phaforce_trial_by_trial(wipe, tmp_path):
+    # Slow and Fast of the same run composed back: the same policy, so the same episode as PhaForce itself
+    from phaforce_bench.app.evaluate import evaluate
+    from phaforce_bench.core.policy import load_policy
+    from phaforce_bench.core.registry import get_task
+
+    run, _ = wipe
+    records = tmp_path / "diagnostics"
+    out = diag(tmp_path, "pb-isolation", "--task", "wipe-id", "--runs", str(run.parent), "--seeds", "1000",
+               "--variants", "slow_learned_fast_learned", "--records", str(records), *SHORT)
+    assert [(r["variant"], r["seed"]) for r in out["rows"]] == [("slow_learned_fast_learned", 1000)]
+    variant = json.loads((records / "eval_slow_learned_fast_learned_wipe-id.jsonl").read_text())
+    spec = get_task("wipe-id")
+    policy, _ = load_policy(run / "policy.pt", task=spec)
+    reference = tmp_path / "phaforce.jsonl"
+    evaluate(policy, spec, trials=1, seed=1000, jsonl=reference, env_overrides={"horizon": HORIZON}, log=lambda *a: 0)
+    plain = json.loads(reference.read_text())
+    assert (variant["success"], variant["length"], variant["metrics"]) == (plain["success"], plain["length"],
+                                                                          plain["metrics"])
+
+
+def test_pb_isolation_table_reads_the_records_and_marks_missing_ones(tmp_path, capsys):
+    results = tmp_path / "results"
+    (results / "diagnostics").mkdir(parents=True)
+    (results / "eval_phaforce_usb.summary.json").write_text(json.dumps({"results": {"successes": 10, "trials": 20}}))
+    assert cli(["diag", "pb-isolation", "--table", "usb", "--results", str(results)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[2] == "| learned | learned (PhaForce) | 10/20 |"
+    assert lines[3] == "| learned | uniform | - |"
+    assert cli(["diag", "pb-isolation", "--table", "usb", "--task", "usb"]) == 2
