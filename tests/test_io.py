@@ -46,3 +46,15 @@ def test_a_kill_during_a_table_write_leaves_every_earlier_table_whole(tmp_path, 
     after = {p.name: p.read_text() for p in tmp_path.iterdir()}
     assert set(after) == set(before)  # no temporary file left
     assert "75" in after["main.md"] and after["main.csv"] == before["main.csv"]  # one new, the rest as they were
+
+
+def test_atomically_written_files_get_the_umask_s_mode_not_mkstemp_s_0600(tmp_path):
+    import os
+
+    old = os.umask(0o022)
+    try:
+        io.atomic_write_text(tmp_path / "a.json", "{}")
+        (tmp_path / "b.json").write_text("{}")  # what any other output gets
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == (tmp_path / "b.json").stat().st_mode & 0o777 == 0o644

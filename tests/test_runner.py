@@ -183,6 +183,30 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
         sweep_jobs(profile, tmp_path, "friction", (1.0,))
 
 
+def test_sweep_values_are_finite_distinct_and_whole_steps_for_executor_settings():
+    from phaforce_bench.app.runner.plan import parse_sweep
+
+    for bad, why in (("horizon=40,40", "given twice"), ("board_raise=0,0.0", "given twice"),
+                     ("board_raise=nan,inf", "finite"), ("latency_steps=1.5", "whole numbers"),
+                     ("latency_steps=-3", "whole numbers")):
+        with pytest.raises(ValueError, match=why):
+            parse_sweep(bad)
+    assert parse_sweep("latency_steps=0,3.0") == ("latency_steps", (0, 3))
+
+
+def test_a_plan_with_two_jobs_of_one_name_is_refused_before_any_runs(tmp_path):
+    jobs = [Job("eval", "e", ["e"], done=Path(tmp_path / "e1")), Job("eval", "e", ["e"], done=Path(tmp_path / "e2"))]
+    with pytest.raises(ValueError, match="two jobs named \\['e'\\]"):
+        run_jobs(jobs, tmp_path, launch=lambda job, log: pytest.fail("a job was started"))
+
+
+def test_a_run_that_would_evaluate_nothing_says_so_and_fails(tmp_path, capsys):
+    from phaforce_bench.app.cli import main
+
+    assert main(["run", "--methods", "phaforce_wo_fast", "--tasks", "drawer", "--out", str(tmp_path / "r")]) == 2
+    assert "no evaluation" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
 def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tmp_path):
     """The real pipeline (collect -> train -> derive -> eval, subprocesses) at toy size, straight and killed-then-
     rerun: the same records and tables. In the default suite (the runner's central promise): ~2.3 min on 2 cores

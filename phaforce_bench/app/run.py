@@ -47,6 +47,9 @@ def main(args):
     if args.video:
         jobs += video_jobs(profile, out)
     pairs = evaluations(profile)
+    if not pairs:  # e.g. --methods phaforce_wo_fast --tasks drawer: the variant is evaluated on other tasks only
+        raise ValueError(f"run --profile {profile.name}: the plan has no evaluation (methods {list(profile.methods)}, "
+                         f"tasks {list(profile.tasks)}, ablations on their own tasks {dict(profile.ablations)})")
     if args.dry_run:
         print(plan_text(jobs, recorded_durations(out), profile.workers))
         return

@@ -21,6 +21,7 @@ after every commit, documentation ones included; records carry it, and `leaderbo
 whose task or executor versions differ.
 """
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -169,8 +170,14 @@ def parse_sweep(text):
         parsed = ()
     if not parsed:
         raise ValueError(f"--sweep {text!r}: expected PARAM=V1,V2,... with numbers (e.g. board_raise=0,0.01,0.02)")
+    if not all(math.isfinite(v) for v in parsed):
+        raise ValueError(f"--sweep {text!r}: every value must be a finite number")
     if name in EXECUTOR_SWEEPS:
+        if any(v != int(v) or v < 0 for v in parsed):
+            raise ValueError(f"--sweep {text!r}: {name} counts control steps: whole numbers >= 0")
         parsed = tuple(int(v) for v in parsed)
+    if len(set(parsed)) != len(parsed):  # two jobs of one name would write one file (the runner keys jobs by name)
+        raise ValueError(f"--sweep {text!r}: a value is given twice")
     return name, parsed
 
 

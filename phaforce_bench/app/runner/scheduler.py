@@ -112,6 +112,9 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
     s, timed by earlier sessions) informs the ETA."""
     started_at = time.monotonic()
     names = {j.name for j in jobs}
+    if len(names) != len(jobs):  # running jobs are watched by name: a second of one name would go unwatched
+        twice = sorted({j.name for j in jobs if sum(k.name == j.name for k in jobs) > 1})
+        raise ValueError(f"the plan holds two jobs named {twice}")
     for job in jobs:
         unknown = [n for n in job.needs if n not in names]
         if unknown:
