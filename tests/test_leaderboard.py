@@ -72,3 +72,9 @@ def test_an_outside_method_evaluated_through_the_one_metrics_path_is_a_leaderboa
     assert "| 1 | DP | cpu |" in out and "| 2 | test-stand-still | ? |" in out  # "?": not trained under a profile
     assert "| table-press | Avg SR |" in out.splitlines()[2]  # a task of one's own is a column too
     assert "test-stand-still" in (tmp_path / "board.csv").read_text()
+
+
+def test_leaderboard_imports_what_import_names(capsys):
+    # the option was parsed and ignored before (exit 0 with a module that does not exist)
+    assert main(["leaderboard", "results/cpu", "--import", "no_such_module_here"]) == 2
+    assert "no_such_module_here" in capsys.readouterr().err
