@@ -7,11 +7,8 @@ executor's version must agree across every record, or the merge is refused with 
 A method registered from outside the package (an entry point or register_method) is a row like any other.
 """
 
-from pathlib import Path
-
-from phaforce_bench.reporting.summary import RecordError, read_summary, success_percent
+from phaforce_bench.reporting.summary import RecordError, check_versions, read_summary, success_percent
 from phaforce_bench.reporting.tables import MISSING, TASKS, Table, method_label, summary_files
-from phaforce_bench.lib.version import recorded_version
 
 WIPING_TASKS = ("wipe-id", "wipe-ood")
 
@@ -19,30 +16,15 @@ WIPING_TASKS = ("wipe-id", "wipe-ood")
 def _records(folders):
     out = []
     for folder in folders:
-        folder = Path(folder)
-        where = [folder / "eval"] if (folder / "eval").is_dir() else [folder]
-        for path in summary_files(where):
+        for path in summary_files([folder]):  # a run's folder: its eval/
             out.append((path, *read_summary(path)))
     return out
-
-
-def _check_versions(records):
-    """The same version of each task and of the executor everywhere (executor_version 1: records before it existed)."""
-    for key, label in (("task_version", "task"), ("executor_version", "executor")):
-        seen = {}
-        for path, run, _ in records:
-            what = run["task"] if key == "task_version" else "executor"
-            version = recorded_version(run, key)
-            first = seen.setdefault(what, (version, path))
-            if first[0] != version:
-                raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
-                                  f"{version} in {path}; results of different versions do not compare")
 
 
 def leaderboard(folders):
     """The ranked Table of the records in `folders` (results folders of `run`, or folders of eval summaries)."""
     records = _records(folders)
-    _check_versions(records)
+    check_versions(records)
     rows = {}
     for path, run, results in records:
         key = (run["method"], run.get("profile") or "?", run.get("config_hash") or "?")

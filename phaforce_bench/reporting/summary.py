@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from phaforce_bench.lib.stats import wilson_interval
+from phaforce_bench.lib.version import recorded_version
 
 SUMMARY_SUFFIX = ".summary.json"
 TRIALS_SUFFIX = ".jsonl"
@@ -65,15 +66,64 @@ def summary_record(results, run, header=None):
     return {**(header or {}), RUN: run, RESULTS: results}
 
 
+def _is_int(x):
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _got(x):
+    return f"{x!r} (a {type(x).__name__})"
+
+
+def check_run(where, run):
+    """`run` is a run record (a dict with a string method and task), else RecordError naming `where`."""
+    if not isinstance(run, dict):
+        raise RecordError(f"{where}: {RUN} is {_got(run)}; expected a run record (an object)")
+    for key in ("method", "task"):
+        if not isinstance(run.get(key), str) or not run[key]:
+            raise RecordError(f"{where}: {RUN}.{key} is {_got(run.get(key)) if key in run else 'missing'}; "
+                              f"expected the {key}'s name (a string)")
+
+
+def check_results(where, results):
+    """`results` holds int trials >= 1 and int 0 <= successes <= trials, else RecordError naming `where`."""
+    if not isinstance(results, dict):
+        raise RecordError(f"{where}: {RESULTS} is {_got(results)}; expected the results (an object)")
+    trials, successes = results.get("trials"), results.get("successes")
+    if not _is_int(trials) or trials < 1:
+        raise RecordError(f"{where}: {RESULTS}.trials is {_got(trials) if 'trials' in results else 'missing'}; "
+                          f"expected an integer >= 1")
+    if not _is_int(successes) or not 0 <= successes <= trials:
+        raise RecordError(f"{where}: {RESULTS}.successes is "
+                          f"{_got(successes) if 'successes' in results else 'missing'}; expected an integer from 0 "
+                          f"to trials ({trials})")
+
+
 def read_summary(path):
-    """(run record, results) of a summary file; RecordError naming the file if it is not one."""
+    """(run record, results) of a summary file; RecordError naming the file, and the field and what was expected,
+    if it is not one (check_run, check_results)."""
     try:
         record = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as e:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise RecordError(f"{path}: not a readable summary JSON ({e})") from None
     if not isinstance(record, dict) or RUN not in record or RESULTS not in record:
         raise RecordError(f"{path}: no run record (written before records existed): re-run the evaluation")
+    check_run(path, record[RUN])
+    check_results(path, record[RESULTS])
     return record[RUN], record[RESULTS]
+
+
+def check_versions(records):
+    """The same version of each task and of the executor across `records` [(path, run, results)]
+    (executor_version 1: records before it existed), else RecordError naming the two files that differ."""
+    for key, label in (("task_version", "task"), ("executor_version", "executor")):
+        seen = {}
+        for path, run, _ in records:
+            what = run["task"] if key == "task_version" else "executor"
+            version = recorded_version(run, key)
+            first = seen.setdefault(what, (version, path))
+            if first[0] != version:
+                raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
+                                  f"{version} in {path}; results of different versions do not compare")
 
 
 def success_percent(results):

@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from phaforce_bench.reporting import paper_results
-from phaforce_bench.reporting.summary import SUMMARY_GLOB, RecordError, read_summary, trials_path
+from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_run, check_versions, read_summary,
+                                              trials_path)
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
@@ -49,37 +50,62 @@ class Table:
 
 def load_summaries(paths):
     """{(method, profile): {task: results}} of `eval` summary files; a second evaluation of one (method, profile,
-    task) or a summary without a run record is an error naming the file."""
-    out = {}
+    task), a summary without a run record, or records of different task or executor versions (check_versions) is an
+    error naming the file."""
+    out, records = {}, []
     for path in sorted(Path(p) for p in paths):
         run, results = read_summary(path)
+        records.append((path, run, results))
         key = (run["method"], run.get("profile") or "?")
         if run["task"] in out.setdefault(key, {}):
             raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
         out[key][run["task"]] = results
+    check_versions(records)
     return out
 
 
 def load_outcomes(paths):
     """{(method, profile): {task: {seed: success}}} from the per-trial JSONL beside each summary file (<name>.jsonl
     next to <name>.summary.json): what a paired comparison needs. A summary copied without its trials has no
-    pairs ("-" in the paired table); trials that cannot be read are an error naming the file."""
+    pairs ("-" in the paired table); trials that cannot be read, or a line that is not a trial (_trial_row), are
+    an error naming the file and the line."""
     out = {}
     for path in sorted(Path(p) for p in paths):
         trials = trials_path(path)
         if not trials.exists():
             continue
         try:
-            rows = [json.loads(line) for line in trials.read_text().splitlines() if line.strip()]
-        except (OSError, json.JSONDecodeError) as e:
+            lines = trials.read_text().splitlines()
+        except (OSError, UnicodeDecodeError) as e:
             raise RecordError(f"{trials}: the trials of {path.name} are not readable JSONL ({e})") from None
-        rows = [r for r in rows if "seed" in r and "run" in r]
+        rows = [_trial_row(trials, n, line) for n, line in enumerate(lines, 1) if line.strip()]
+        rows = [r for r in rows if "run" in r]  # lines written before run records existed: no pairs
         if not rows:
             continue
         run = rows[0]["run"]
         out.setdefault((run["method"], run.get("profile") or "?"), {})[run["task"]] = \
             {r["seed"]: bool(r["success"]) for r in rows}
     return out
+
+
+def _trial_row(trials, n, line):
+    """Line `n` of the trials file as a trial row: a JSON object with bool success, int seed and (where present) a
+    run record; else RecordError naming the file, the line and the field."""
+    where = f"{trials}: line {n}"
+    try:
+        row = json.loads(line)
+    except json.JSONDecodeError as e:
+        raise RecordError(f"{where}: not a JSON line ({e})") from None
+    if not isinstance(row, dict):
+        raise RecordError(f"{where}: {row!r} is not a trial; expected a JSON object")
+    if not isinstance(row.get("success"), bool):
+        raise RecordError(f"{where}: success is {repr(row['success']) if 'success' in row else 'missing'}; "
+                          f"expected true or false")
+    if not isinstance(row.get("seed"), int) or isinstance(row["seed"], bool):
+        raise RecordError(f"{where}: seed is {repr(row['seed']) if 'seed' in row else 'missing'}; expected an integer")
+    if "run" in row:
+        check_run(where, row["run"])
+    return row
 
 
 def _by_method(summaries, profile=None):
@@ -439,11 +465,12 @@ def to_latex(table):
 
 # ------------------------------------------------------------------------------------------------- all of them
 def summary_files(paths):
-    """The eval summaries named by `paths`: files as given, folders' eval_*.summary.json (not recursive)."""
+    """The eval summaries named by `paths`: files as given, folders' eval_*.summary.json (not recursive), a run's
+    folder's (one holding eval/) those of its eval/."""
     files = []
     for path in map(Path, paths):
         if path.is_dir():
-            files += sorted(path.glob(SUMMARY_GLOB))
+            files += sorted((path / "eval" if (path / "eval").is_dir() else path).glob(SUMMARY_GLOB))
         elif path.exists():
             files.append(path)
         else:
@@ -472,7 +499,10 @@ def all_tables(summaries, profile=None, outcomes=None):
     """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
     order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
     task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step and, with `outcomes` (load_outcomes), PhaForce's paired
-    comparisons."""
+    comparisons. A `profile` none of the summaries has is an error naming those they have."""
+    present = sorted({p for _, p in summaries})
+    if profile is not None and profile not in present:
+        raise RecordError(f"no summaries of profile {profile!r}: the records hold {present}")
     variants = main_table(summaries, profile, methods=table_rows(_by_method(summaries, profile), "ablation"),
                           name="variants",
                           what="PhaForce and its variants: success rate (%) per task")

@@ -1,0 +1,98 @@
+"""Records are validated where they are read: `tables` and `leaderboard` on a bad summary or trials file exit 2
+with a message naming the file and the field, not a traceback from deep inside a table."""
+
+import json
+
+import pytest
+
+from phaforce_bench.app.cli import main
+
+RUN = {"method": "dp", "profile": "cpu", "task": "charger", "task_version": "1", "executor_version": 2}
+RESULTS = {"task": "charger", "trials": 2, "successes": 1, "success_rate": 0.5, "metrics": {},
+           "failures_by_phase_reached": {}}
+
+
+def write_summary(folder, name="eval_dp_charger", run=None, results=None, text=None):
+    path = folder / f"{name}.summary.json"
+    record = {"run": RUN if run is None else run, "results": RESULTS if results is None else results}
+    path.write_text(json.dumps(record) if text is None else text)
+    return path
+
+
+def write_trials(folder, lines, name="eval_dp_charger"):
+    (folder / f"{name}.jsonl").write_text("\n".join(lines) + "\n")
+    return write_summary(folder, name)
+
+
+def refused(capsys, verb, folder, *words):
+    """`verb` on `folder` exits 2 with a message naming each of `words` (the file, the field)."""
+    capsys.readouterr()
+    assert main([verb, str(folder)]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err, err
+    assert "Traceback" not in err
+    return err
+
+
+GOOD_LINE = json.dumps({"trial": 0, "seed": 1000, "success": True, "run": RUN})
+
+
+@pytest.mark.parametrize("line, field", [
+    ("42", "not a trial"),
+    (json.dumps({"trial": 0, "seed": 1000, "run": RUN}), "success is missing"),
+    (json.dumps({"trial": 0, "seed": 1000, "success": "yes", "run": RUN}), "success is 'yes'"),
+    (json.dumps({"trial": 0, "seed": "1000", "success": True, "run": RUN}), "seed is '1000'"),
+    (json.dumps({"trial": 0, "success": True, "run": RUN}), "seed is missing"),
+    (json.dumps({"trial": 0, "seed": 1, "success": True, "run": [1, 2]}), "run is [1, 2]"),
+    ('{"trial": 0, "seed": 10', "not a JSON line"),  # a torn last line
+])
+def test_a_trials_line_that_is_not_a_trial_is_named_by_file_line_and_field(tmp_path, capsys, line, field):
+    write_trials(tmp_path, [GOOD_LINE, line])
+    refused(capsys, "tables", tmp_path, "eval_dp_charger.jsonl: line 2", field)
+
+
+@pytest.mark.parametrize("run, results, field", [
+    (RUN, {**RESULTS, "trials": "2"}, "results.trials is '2'"),
+    (RUN, {**RESULTS, "trials": 0, "successes": 0}, "results.trials is 0"),
+    (RUN, {**RESULTS, "trials": True}, "results.trials is True"),
+    (RUN, {k: v for k, v in RESULTS.items() if k != "trials"}, "results.trials is missing"),
+    (RUN, {**RESULTS, "successes": 3}, "results.successes is 3"),
+    (RUN, {**RESULTS, "successes": -1}, "results.successes is -1"),
+    (RUN, {**RESULTS, "successes": 1.0}, "results.successes is 1.0"),
+    (RUN, "null", "results is None"),
+    ([1, 2], RESULTS, "run is [1, 2]"),
+    ({k: v for k, v in RUN.items() if k != "method"}, RESULTS, "run.method is missing"),
+    ({**RUN, "task": 3}, RESULTS, "run.task is 3"),
+])
+@pytest.mark.parametrize("verb", ["tables", "leaderboard"])
+def test_a_summary_that_is_not_a_record_is_named_by_file_and_field(tmp_path, capsys, verb, run, results, field):
+    write_summary(tmp_path, text=json.dumps({"run": run, "results": None if results == "null" else results}))
+    refused(capsys, verb, tmp_path, "eval_dp_charger.summary.json", field)
+
+
+@pytest.mark.parametrize("verb", ["tables", "leaderboard"])
+def test_a_truncated_summary_is_named(tmp_path, capsys, verb):
+    text = json.dumps({"run": RUN, "results": RESULTS})
+    write_summary(tmp_path, text=text[: len(text) // 2])
+    refused(capsys, verb, tmp_path, "eval_dp_charger.summary.json", "not a readable summary JSON")
+
+
+@pytest.mark.parametrize("key, label, what", [("task_version", "task", "'charger'"),
+                                              ("executor_version", "executor", "'executor'")])
+def test_tables_refuse_records_of_different_task_or_executor_versions_as_the_leaderboard_does(tmp_path, capsys, key,
+                                                                                               label, what):
+    write_summary(tmp_path, "eval_dp_charger")
+    write_summary(tmp_path, "eval_phaforce_charger", run={**RUN, "method": "phaforce", key: "3"})
+    err = refused(capsys, "tables", tmp_path, "cannot merge", f"{label} {what} is version")
+    assert "eval_dp_charger.summary.json" in err and "eval_phaforce_charger.summary.json" in err
+
+
+def test_tables_of_a_run_folder_read_its_eval_folder_and_an_unknown_profile_names_those_present(tmp_path, capsys):
+    (tmp_path / "eval").mkdir()
+    write_summary(tmp_path / "eval")
+    assert main(["tables", str(tmp_path), "--out", str(tmp_path / "tables")]) == 0
+    assert "| DP | 50 [" in capsys.readouterr().out and (tmp_path / "tables" / "main.md").exists()
+    assert main(["tables", str(tmp_path), "--profile", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "'nosuch'" in err and "['cpu']" in err
