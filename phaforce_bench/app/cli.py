@@ -73,6 +73,9 @@ def main(argv=None):
     except OSError as e:  # the system refused (disk full, permissions): say which file and why
         print(f"phaforce-bench {args.command}: error: {e}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: one line, not a traceback; 130 as a shell reports SIGINT
+        print(f"phaforce-bench {args.command}: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

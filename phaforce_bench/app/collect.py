@@ -132,6 +132,19 @@ def _check_compatible(out, spec, obs_mode, seed):
         raise DatasetError(f"{out}: holds {have}, this run asks for {want}; choose another --out")
 
 
+def _drop_if_empty(out, shard_dir):
+    """Remove `<out>` if it holds no episode (`train` refuses such a file; a rerun recreates it), and the shard
+    folder if empty: what an interrupted first run leaves."""
+    out, shard_dir = Path(out), Path(shard_dir)
+    if out.exists():
+        with h5py.File(out, "r") as f:
+            empty = not demo_keys(f)
+        if empty:
+            out.unlink()
+    if shard_dir.is_dir() and not any(shard_dir.iterdir()):
+        shard_dir.rmdir()
+
+
 # ---------------------------------------------------------------- collect
 def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failures=False,
             env_overrides=None, progress=True, log=print, imports=()):
@@ -202,6 +215,13 @@ def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failu
                     since = 0
             attempts = cons()
             since = 0
+    except KeyboardInterrupt:  # Ctrl-C: stop the workers now; the finished shards stay for the rerun to fold in
+        if pool:
+            pool.terminate()
+            pool.join()
+            pool = None
+        _drop_if_empty(out, shard_dir)
+        raise
     finally:
         bar.close()
         if pool:
@@ -249,9 +269,16 @@ def add_arguments(p):
 
 
 def main(args):
-    from phaforce_bench.app.options import run_imports
+    import sys
+
+    from phaforce_bench.app.options import check_seed_range, run_imports
 
     run_imports(args)
+    check_seed_range(args.seed, args.episodes if args.keep_failures else MAX_ATTEMPTS_FACTOR * args.episodes)
+    cores = os.cpu_count()
+    if cores and args.workers > cores:
+        print(f"phaforce-bench collect: warning: --workers {args.workers} is more than this machine's {cores} "
+              f"cores; the workers share them, so each episode runs slower", file=sys.stderr)
     overrides = {"camera_size": args.camera_size} if args.obs == "image" else {}
     collect(args.task, args.episodes, args.out, obs_mode=args.obs, seed=args.seed, workers=args.workers,
             keep_failures=args.keep_failures, env_overrides=overrides, imports=args.imports)

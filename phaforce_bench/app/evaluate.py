@@ -26,7 +26,7 @@ from phaforce_bench.lib.constants import DEFAULT_CAMERAS
 from phaforce_bench.lib.io import check_writable
 from phaforce_bench.lib.stats import format_rate
 from phaforce_bench.reporting.summary import summarise, summary_path
-from phaforce_bench.reporting.video import annotated_frames, write_video
+from phaforce_bench.reporting.video import annotated_frames, check_video_path, write_video
 
 
 def _check_outputs(policy, spec, jsonl, video, env_overrides):
@@ -38,6 +38,7 @@ def _check_outputs(policy, spec, jsonl, video, env_overrides):
         check_writable(jsonl, "--out")
         check_writable(summary_path(jsonl), "the summary")
     if video:
+        check_video_path(video, "--video")
         check_writable(video, "--video")
     spec.check_env_overrides(env_overrides)
 
@@ -116,13 +117,13 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
 
 # ---------------------------------------------------------------- `phaforce-bench eval`
 def add_arguments(p):
-    from phaforce_bench.app.options import COUNT, SEED, add_import_option, config_override
+    from phaforce_bench.app.options import COUNT, NON_NEGATIVE, SEED, add_import_option, config_override
 
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--task", required=True)
     p.add_argument("--trials", type=COUNT, default=20)
     p.add_argument("--seed", type=SEED, default=0, help="trial i uses seed S + i")
-    p.add_argument("--latency", type=SEED, default=3, help="simulated planner latency L in control steps")
+    p.add_argument("--latency", type=NON_NEGATIVE, default=3, help="simulated planner latency L in control steps")
     p.add_argument("--inference-steps", type=COUNT, help="DDIM steps per planning call (default: the config's, "
                                                          "the paper's 10)")
     p.add_argument("--video", help="write the first trial's video here (.mp4 or .gif): the three cameras, the "
@@ -136,11 +137,14 @@ def add_arguments(p):
 
 
 def main(args):
-    from phaforce_bench.app.options import command_record, run_imports
+    from phaforce_bench.app.options import check_seed_range, command_record, run_imports
     from phaforce_bench.core.policy import load_policy
     from phaforce_bench.core.registry import get_task
 
     run_imports(args)
+    if args.video:
+        check_video_path(args.video, "--video")  # before loading the policy; evaluate() checks it again
+    check_seed_range(args.seed, args.trials)
     spec = get_task(args.task)
     jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
     check_writable(jsonl, "--out")

@@ -10,8 +10,8 @@ import shlex
 import sys
 
 
-def int_at_least(lo):
-    """argparse type: an integer >= lo (argparse then exits 2 naming the option)."""
+def int_at_least(lo, hi=None):
+    """argparse type: an integer >= lo (and <= hi if given); argparse then exits 2 naming the option."""
 
     def parse(text):
         try:
@@ -20,13 +20,26 @@ def int_at_least(lo):
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if value < lo:
             raise argparse.ArgumentTypeError(f"{value} is below the minimum {lo}")
+        if hi is not None and value > hi:
+            raise argparse.ArgumentTypeError(f"{value} is above the maximum {hi}")
         return value
 
-    parse.__name__ = f"integer >= {lo}"
+    parse.__name__ = f"integer >= {lo}" if hi is None else f"integer in [{lo}, {hi}]"
     return parse
 
 
-COUNT, SEED = int_at_least(1), int_at_least(0)
+# Seeds go to np.random.seed (training), np.random.default_rng and env.reset(seed=): 0 .. 2**32 - 1 is what
+# all of them accept (np.random.seed refuses more).
+MAX_SEED = 2**32 - 1
+COUNT, NON_NEGATIVE, SEED = int_at_least(1), int_at_least(0), int_at_least(0, MAX_SEED)
+
+
+def check_seed_range(seed, count, option="--seed"):
+    """Episodes seed, seed + 1, ..., seed + count - 1 must all be seeds: a ValueError naming `option` otherwise."""
+    last = seed + count - 1
+    if last > MAX_SEED:
+        raise ValueError(f"{option} {seed}: the run uses seeds up to {last} ({count} episodes), above the maximum "
+                         f"{MAX_SEED}; choose {option} <= {MAX_SEED - count + 1}")
 
 
 def config_override(text):

@@ -5,8 +5,39 @@ this module assembles one run: the method's config under a profile, the 90 / 10 
 datasets with the fields the method asks for, the normaliser, the task the policy is for.
 """
 
+import typing
+from dataclasses import fields
+
 from phaforce_bench.core.training import train
 from phaforce_bench.core.training.rng import seed_everything
+
+
+def _type_ok(value, kind):
+    """Whether a JSON-parsed override fits a config field of type `kind` (int for a float, a list for a tuple)."""
+    if kind is bool:
+        return isinstance(value, bool)
+    if isinstance(value, bool):
+        return False
+    if kind is float:
+        return isinstance(value, (int, float))
+    if kind is tuple:
+        return isinstance(value, (list, tuple))
+    return not isinstance(kind, type) or isinstance(value, kind)
+
+
+def check_overrides(config_class, overrides):
+    """Refuse, before any work, an override (--set KEY=VALUE) of a field `config_class` lacks or of the wrong type:
+    a ValueError naming --set, the key and the field's type (or the known fields)."""
+    hints = typing.get_type_hints(config_class)
+    known = {f.name: hints.get(f.name, f.type) for f in fields(config_class)}
+    for key, value in overrides.items():
+        if key not in known:
+            raise ValueError(f"--set {key}: {config_class.__name__} has no field {key!r}; known: "
+                             f"{', '.join(sorted(known))}")
+        kind = known[key]
+        if not _type_ok(value, kind):
+            raise ValueError(f"--set {key}={value!r}: {config_class.__name__}.{key} expects "
+                             f"{getattr(kind, '__name__', kind)}, got {type(value).__name__}")
 
 
 def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
@@ -28,6 +59,7 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     cls = method_class(method)
     config = apply_profile(cls.config_class(), profile)
     if overrides:
+        check_overrides(type(config), overrides)
         config = type(config).from_dict({**config.to_dict(), **overrides})
     task = read_metadata(data)["task"] if task is None else task
     spec = task if isinstance(task, TaskSpec) else get_task(task)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+VIDEO_SUFFIXES = (".mp4", ".gif")  # what write_video writes
 BAND = 34  # px under the images
 OVER_PRESSURE = 25.0  # N, the paper's line
 BAR_FULL_SCALE = 40.0  # N at the bar's full length
@@ -50,15 +51,22 @@ def annotated_frames(images, phase_names, fz, belief_names=None, fps=24):
     return frames
 
 
+def check_video_path(path, name="video"):
+    """A ValueError naming `name` where `path` does not end in a suffix write_video writes (VIDEO_SUFFIXES)."""
+    if Path(path).suffix.lower() not in VIDEO_SUFFIXES:
+        raise ValueError(f"{name} {path}: expected a file ending in {' or '.join(VIDEO_SUFFIXES)}")
+
+
 def write_video(path, frames, fps):
     """frames -> .mp4 (H.264 through imageio's ffmpeg) or .gif; a clear error where the codec is missing."""
     import imageio.v2 as imageio
 
+    check_video_path(path)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.stem}.partial{path.suffix}")  # the suffix tells imageio the format
     try:
-        if path.suffix == ".gif":
+        if path.suffix.lower() == ".gif":
             imageio.mimsave(partial, list(frames), duration=1000.0 / fps)  # ms per frame (pillow's GIF writer)
         else:
             imageio.mimsave(partial, list(frames), fps=fps, macro_block_size=1)

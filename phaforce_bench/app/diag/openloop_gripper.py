@@ -11,7 +11,7 @@ approach frames fails before any closed-loop feedback is involved. No environmen
 import numpy as np
 
 from phaforce_bench.app.diag.probe import add_out_argument, check_file, check_out, write_rows
-from phaforce_bench.app.options import COUNT, SEED
+from phaforce_bench.app.options import COUNT, NON_NEGATIVE
 
 
 def add_arguments(p):
@@ -19,7 +19,7 @@ def add_arguments(p):
     p.add_argument("--data", required=True, metavar="HDF5", help="the demonstrations the policy was trained on")
     p.add_argument("--demos", nargs="+", default=["demo_0", "demo_3"], help="demonstrations to read (default "
                                                                            "demo_0 demo_3)")
-    p.add_argument("--steps", nargs="+", type=SEED, default=[0, 4, 8, 16, 40, 70],
+    p.add_argument("--steps", nargs="+", type=NON_NEGATIVE, default=[0, 4, 8, 16, 40, 70],
                    help="control steps of each demonstration to plan from (default 0 4 8 16 40 70)")
     p.add_argument("--samples", type=COUNT, default=8, help="chunks sampled per frame, noise seeds 0..N-1 (default 8)")
     p.add_argument("--inference-steps", type=COUNT, help="DDIM steps (default: the policy's)")

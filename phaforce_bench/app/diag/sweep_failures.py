@@ -17,14 +17,14 @@ import numpy as np
 
 from phaforce_bench.app.diag.probe import Probe, add_env_argument, add_out_argument, check_out, env_overrides, \
     write_rows
-from phaforce_bench.app.options import SEED
+from phaforce_bench.app.options import NON_NEGATIVE
 
 
 def add_arguments(p):
     p.add_argument("--results", required=True, metavar="DIR", help="a results folder with sweeps/ and runs/, "
                                                                    "e.g. results/cpu")
     p.add_argument("--param", default="board_raise", help="the swept environment parameter (default board_raise)")
-    p.add_argument("--rerun", type=SEED, default=0, metavar="N", help="rerun up to N half-erased failures per cell")
+    p.add_argument("--rerun", type=NON_NEGATIVE, default=0, metavar="N", help="rerun up to N half-erased failures per cell")
     add_env_argument(p)
     add_out_argument(p)
 
