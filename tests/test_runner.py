@@ -2,6 +2,7 @@
 done, goes on past a failure, and a killed run continues where it stopped."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -207,42 +208,30 @@ def test_a_run_that_would_evaluate_nothing_says_so_and_fails(tmp_path, capsys):
     assert "no evaluation" in capsys.readouterr().err and not (tmp_path / "r").exists()
 
 
-def test_a_tiny_study_killed_before_its_evaluations_reruns_to_the_same_tables(tmp_path):
-    """The real pipeline (collect -> train -> derive -> eval, subprocesses) at toy size, straight and killed-then-
-    rerun: the same records and tables. In the default suite (the runner's central promise): ~2.3 min on 2 cores
-    beside two training jobs."""
-    import json
+def test_a_derive_job_builds_the_variant_from_the_finished_run_as_the_runner_launches_it(tmp_path, smoke_run):
+    """The plan's derive job (PhaForce w/o Fast from PhaForce's run), through the runner's own launcher: the variant
+    is PhaForce's networks without the corrector. The whole pipeline, killed and rerun, is in test_runner_faults."""
+    import torch
 
-    from phaforce_bench.app.runner.plan import RunProfile
-    from phaforce_bench.app.runner.report import write_report
     from phaforce_bench.app.runner.scheduler import launch
+    from phaforce_bench.core.policy import load_policy
 
-    profile = RunProfile("toy", "smoke", tasks=("usb",), methods=("dp",), ablations={"phaforce_wo_fast": ("usb",)},
-                         demos=2, trials=2, workers=2)
-
-    def real_or_killed(stop_kind):
-        def launch_or_stop(job, logfile):
-            if job.kind == stop_kind:
-                raise KeyboardInterrupt
-            return launch(job, logfile)  # the runner's own launcher, its one-thread environment included (CI sets none)
-        return launch_or_stop
-
-    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    run_jobs(plan_jobs(profile, straight), straight, 2, log=lambda *a: None)
-    with pytest.raises(KeyboardInterrupt):
-        run_jobs(plan_jobs(profile, resumed), resumed, 2, launch=real_or_killed("eval"), log=lambda *a: None)
-    assert not list((resumed / "eval").glob("*.summary.json"))
-    done_before = {j.name for j in plan_jobs(profile, resumed) if j.done.exists()}
-    assert "collect usb" in done_before
-    timing = run_jobs(plan_jobs(profile, resumed), resumed, 2, log=lambda *a: None)
-    assert not timing["failed"] and set(timing["skipped"]) == done_before  # nothing finished is done again
-    assert write_report(straight, profile) == write_report(resumed, profile)
-    assert json.loads((resumed / "configs" / "dp_usb.json").read_text())["method"] == "dp"  # beside the tables
-    for path in (straight / "eval").glob("*.jsonl"):
-        rows = [json.loads(x) for x in path.read_text().splitlines()]
-        again = [json.loads(x) for x in (resumed / "eval" / path.name).read_text().splitlines()]
-        assert [(r["seed"], r["success"], r["metrics"]) for r in rows] == \
-            [(r["seed"], r["success"], r["metrics"]) for r in again]
+    run, _ = smoke_run("phaforce", "usb")
+    out = tmp_path / "study"
+    shutil.copytree(run, out / "runs" / "phaforce_usb")
+    (out / "runs" / "phaforce_usb" / "done").touch()
+    profile = resolve_profile("quick", tasks=["usb"], methods=["phaforce_wo_fast"])
+    jobs = [j for j in plan_jobs(profile, out) if j.kind != "eval"]
+    assert [j.kind for j in jobs] == ["collect", "train", "derive"]
+    jobs[0].done.parent.mkdir(parents=True)
+    jobs[0].done.touch()  # its dataset made the smoke run
+    timing = run_jobs(jobs, out, 1, log=lambda *a: None, launch=launch)
+    assert timing["finished"] == ["derive phaforce_wo_fast on usb"] and jobs[2].done.exists()
+    derived, meta = load_policy(out / "runs" / "phaforce_wo_fast_usb" / "policy.pt", method="phaforce_wo_fast")
+    full, _ = load_policy(run / "policy.pt")
+    assert meta["derived_from"].endswith("phaforce_usb/policy.pt")
+    shared = {k: v for k, v in full.state_dict().items() if k in derived.state_dict()}
+    assert shared and all(torch.equal(v, derived.state_dict()[k]) for k, v in shared.items())
 
 
 def test_a_killed_run_keeps_the_record_of_the_jobs_it_finished(tmp_path):
@@ -269,7 +258,8 @@ def test_a_killed_run_keeps_the_record_of_the_jobs_it_finished(tmp_path):
 
 def test_a_results_folder_of_another_profile_or_version_is_refused(tmp_path):
     from phaforce_bench.core.executor import EXECUTOR_VERSION
-    from phaforce_bench.app.runner.report import check_results_folder, update_run_record
+    from phaforce_bench.app.runner.folder import check_results_folder
+    from phaforce_bench.app.runner.report import update_run_record
 
     quick, cpu = resolve_profile("quick"), resolve_profile("cpu")
     check_results_folder(tmp_path, quick)  # an empty folder is fine

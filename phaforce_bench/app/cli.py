@@ -64,6 +64,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
     args = build_parser(verbs=[verb], argv=argv).parse_args(argv)
+    from phaforce_bench.app.runner.scheduler import watch_runner
+
+    watch_runner()  # a job of `phaforce-bench run`: end with the runner, even one killed with SIGKILL
     try:
         args.func(args)
     except (ValueError, FileNotFoundError, ModuleNotFoundError) as e:

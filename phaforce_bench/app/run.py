@@ -33,14 +33,13 @@ def add_arguments(p):
 def main(args):
     from phaforce_bench.app.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs,
                                                 video_jobs)
-    from phaforce_bench.app.runner.report import (check_results_folder, recorded_durations, update_run_record,
-                                                  write_report)
-    from phaforce_bench.app.runner.scheduler import plan_text, run_jobs
+    from phaforce_bench.app.runner.folder import check_results_folder, hold_folder
+    from phaforce_bench.app.runner.report import recorded_durations
+    from phaforce_bench.app.runner.scheduler import plan_text
     from phaforce_bench.lib.io import check_writable
 
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
     out = Path(args.out or f"results/{profile.name}")
-    check_results_folder(out, profile)
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
         jobs += sweep_jobs(profile, out, *parse_sweep(text))
@@ -51,13 +50,24 @@ def main(args):
         raise ValueError(f"run --profile {profile.name}: the plan has no evaluation (methods {list(profile.methods)}, "
                          f"tasks {list(profile.tasks)}, ablations on their own tasks {dict(profile.ablations)})")
     if args.dry_run:
+        check_results_folder(out, profile, jobs)
         print(plan_text(jobs, recorded_durations(out), profile.workers))
         return
     check_writable(out / "run.json", "--out")
+    command = command_line()
+    with hold_folder(out, command):  # one runner per folder; its jobs hold it too, until the last has ended
+        check_results_folder(out, profile, jobs)  # what the folder holds is this plan's, before a job is skipped
+        _run(args, profile, out, jobs, pairs, command)
+
+
+def _run(args, profile, out, jobs, pairs, command):
+    """The run itself, in the folder this runner holds."""
+    from phaforce_bench.app.runner.report import recorded_durations, update_run_record, write_report
+    from phaforce_bench.app.runner.scheduler import run_jobs
+
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
           f"a time; writing {out}")
-    command = command_line()
     session = datetime.datetime.now().isoformat(timespec="seconds")
     history = recorded_durations(out)  # before this session's record joins it: the ETA's durations
 

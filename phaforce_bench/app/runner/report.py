@@ -20,47 +20,10 @@ from pathlib import Path
 from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
 from phaforce_bench.lib.machine import machine_description
 from phaforce_bench.reporting.plots import plot_force_histograms, plot_success_rates, plot_sweep
-from phaforce_bench.reporting.summary import RUN, SUMMARY_GLOB, read_summary
+from phaforce_bench.reporting.summary import RUN, SUMMARY_GLOB
 from phaforce_bench.reporting.tables import (RecordError, all_rows, all_tables, load_outcomes, load_summaries, main_table,
                                    sweep_table, to_markdown, write_tables)
-from phaforce_bench.lib.version import code_version, recorded_version
-
-
-# What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
-# differ: narrowing a run adds to or reuses the same folder).
-PROFILE_KEYS = ("policy_profile", "demos", "trials", "demo_seed", "eval_seed", "obs_mode")
-
-
-def check_results_folder(out, profile):
-    """Refuse to continue a results folder whose finished work another profile or another version of the tasks or
-    the executor wrote: its jobs would be skipped as done and their numbers mixed with this run's."""
-    out = Path(out)
-    path = out / "run.json"
-    if path.exists():
-        try:
-            recorded = json.loads(path.read_text())["profile"]
-        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
-            raise ValueError(f"{path}: not a readable run record ({e}); move the folder aside or use another --out") \
-                from None
-        for key in PROFILE_KEYS:
-            if key in recorded and recorded[key] != getattr(profile, key):
-                raise ValueError(f"{out}: written with {key} = {recorded[key]!r} (profile {recorded.get('name')!r}), "
-                                 f"this run has {getattr(profile, key)!r}: use another --out")
-    from phaforce_bench.core.executor import EXECUTOR_VERSION
-    from phaforce_bench.core.registry import get_task
-
-    for summary in sorted(out.glob(f"eval/{SUMMARY_GLOB}")) + sorted(out.glob(f"sweeps/*/{SUMMARY_GLOB}")):
-        try:
-            run, _ = read_summary(summary)
-        except RecordError as e:
-            raise ValueError(f"{e}; delete it to evaluate again") from None
-        if "task_version" not in run:  # before records carried it: nothing says which task it evaluated
-            raise ValueError(f"{summary}: no task_version in its run record: its trials are not comparable with new "
-                             f"ones; move {out} aside or use another --out")
-        for key, now in (("task_version", get_task(run["task"]).version), ("executor_version", EXECUTOR_VERSION)):
-            if recorded_version(run, key) != str(now):
-                raise ValueError(f"{summary}: evaluated with {key} {recorded_version(run, key)}, this code has {now}: "
-                                 f"its trials are not comparable with new ones; move {out} aside or use another --out")
+from phaforce_bench.lib.version import code_version
 
 
 def recorded_durations(out):

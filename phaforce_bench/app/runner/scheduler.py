@@ -4,13 +4,18 @@ One thread per job: two processes that each spin two OpenMP threads on two cores
 times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
 would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs
 that need it are skipped, the rest go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
-Killing the runner terminates its jobs; their commands write whole files only (write, then rename), so the
-rerun continues from what they left.
+Each job runs in its own process group (its own session), which the runner ends when it stops (Ctrl-C, SIGTERM,
+an error). A runner killed with SIGKILL cannot stop anything, so each job watches it (`watch_runner`, run by the
+CLI in every job) and ends its own process group once the runner is gone: no orphan goes on writing into the
+folder. Jobs inherit the folder's lock (folder.hold_folder), which therefore ends only with the last of them.
+Their commands write whole files only (write, then rename), so the rerun continues from what they left.
 """
 
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -20,11 +25,43 @@ FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.
                  "video": 120.0}
 
 
+RUNNER_PID = "PHAFORCE_BENCH_RUNNER_PID"  # set in a job's environment: the runner it watches (watch_runner)
 def job_env():
     env = dict(os.environ)
     env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     env.setdefault("MUJOCO_GL", "egl")
+    env[RUNNER_PID] = str(os.getpid())
     return env
+
+
+def watch_runner(poll_s=0.5):
+    """In a job the runner started (RUNNER_PID set, the runner its parent, the job leading its own process group):
+    once the runner is gone (this process's parent changes, as a `kill -9` of the runner leaves it to init), end
+    this job's process group, its own workers included, with SIGKILL, as the runner got: every command leaves whole
+    files only. A daemon thread; nothing happens in any other process."""
+    pid = os.environ.pop(RUNNER_PID, None)  # popped: the processes this job starts are not the runner's jobs
+    if not pid or not pid.isdigit() or os.getppid() != int(pid) or os.getpgrp() != os.getpid():
+        return
+
+    def watch():
+        while os.getppid() == int(pid):
+            time.sleep(poll_s)
+        os.killpg(os.getpgrp(), signal.SIGKILL)
+
+    threading.Thread(target=watch, name="watch-runner", daemon=True).start()
+
+
+def stop(proc):
+    """End a job the runner started: its whole process group (collect's episode workers too) where it leads one
+    (launch starts each job in its own session), else the process; then wait for it."""
+    try:
+        if os.getpgid(proc.pid) == proc.pid:
+            os.killpg(proc.pid, signal.SIGTERM)
+        else:
+            proc.terminate()
+    except ProcessLookupError:  # already ended
+        pass
+    proc.wait()
 
 
 def command(job):
@@ -36,8 +73,13 @@ def command(job):
 def launch(job, logfile):
     """Start `job` as a subprocess writing to `logfile`, with one torch thread (job_env): the runner's launcher, which
     tests wrap. Its environment matters for reproducibility: a training with two threads sums in another order and
-    ends with other weights, so a run resumed with a different thread count would not match a straight one."""
-    return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT, env=job_env())
+    ends with other weights, so a run resumed with a different thread count would not match a straight one. The job
+    leads its own session (a terminal's Ctrl-C reaches the runner, which stops its jobs) and inherits the folder
+    locks the runner holds."""
+    from phaforce_bench.app.runner.folder import held_descriptors
+
+    return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT, env=job_env(),
+                            start_new_session=True, pass_fds=held_descriptors())
 
 
 def _log_path(out, job):
@@ -173,8 +215,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
                 time.sleep(POLL_S)
     except BaseException:
         for job, proc, _, logfile in running.values():  # interrupted: stop the jobs; they left whole files only
-            proc.terminate()
-            proc.wait()
+            stop(proc)
             logfile.close()
         if on_change:  # the session's record keeps its wall time up to the interruption
             on_change(so_far())
