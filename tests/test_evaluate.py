@@ -73,6 +73,23 @@ def test_a_resumed_evaluation_reuses_the_finished_trials_and_equals_an_uninterru
     assert "starting over" in said[0] and [json.loads(x)["seed"] for x in resumed.read_text().splitlines()] == [100]
 
 
+@pytest.mark.parametrize("bad", ["42", '{"run": "zzz"}', '{"seed": 7, "trial": 0}', "{torn in the middle"])
+def test_a_malformed_progress_file_is_set_aside_with_a_warning_and_the_evaluation_redone(tmp_path, bad):
+    """A progress line that is not a trial (not only a torn last line) would fail every rerun: it is moved aside,
+    said, and the trials run again, giving the straight run's records."""
+    straight = tmp_path / "straight.jsonl"
+    evaluate(HoverPolicy(), SPEC, trials=2, seed=7, jsonl=straight, log=quiet)
+    resumed = tmp_path / "resumed.jsonl"
+    partial = tmp_path / ".resumed.jsonl.partial"
+    partial.write_text(bad + "\n" + straight.read_text().splitlines()[1] + "\n")
+    said = []
+    evaluate(HoverPolicy(), SPEC, trials=2, seed=7, jsonl=resumed, log=said.append, resume=True)
+    assert resumed.read_text() == straight.read_text() and not partial.exists()
+    aside = list(tmp_path.glob(".resumed.jsonl.partial.malformed-*"))
+    assert len(aside) == 1 and aside[0].read_text().startswith(bad)
+    assert said[0].startswith(f"warning: {partial}: line 1: ") and aside[0].name in said[0]
+
+
 def test_environment_overrides_are_applied_recorded_and_checked(tmp_path):
     import pytest
 

@@ -96,3 +96,45 @@ def test_tables_of_a_run_folder_read_its_eval_folder_and_an_unknown_profile_name
     assert main(["tables", str(tmp_path), "--profile", "nosuch"]) == 2
     err = capsys.readouterr().err
     assert "'nosuch'" in err and "['cpu']" in err
+
+
+# ---------------------------------------------------------------- other inputs read before any work
+@pytest.mark.parametrize("payload, key", [({}, "method"), ({"method": "dp"}, "config"),
+                                          ({"method": "dp", "config": {}, "shapes": [1]}, "shapes")])
+def test_a_checkpoint_with_the_format_but_not_the_payload_is_named_by_its_missing_key(tmp_path, capsys, payload, key):
+    import torch
+
+    from phaforce_bench.core.policy.checkpoint import FORMAT
+
+    path = tmp_path / "policy.pt"
+    torch.save({"format": FORMAT, **payload}, path)
+    capsys.readouterr()
+    assert main(["eval", "--checkpoint", str(path), "--task", "charger", "--trials", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: a {FORMAT} checkpoint whose {key!r} is " in err and "Traceback" not in err
+
+
+def test_tables_out_naming_an_existing_file_is_refused_before_any_record_is_read(tmp_path, capsys):
+    (tmp_path / "tables.md").write_text("mine")
+    assert main(["tables", str(tmp_path / "nothing-here"), "--out", str(tmp_path / "tables.md")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "tables.md is a file, not a directory" in err
+    assert (tmp_path / "tables.md").read_text() == "mine"
+
+
+@pytest.mark.parametrize("key, value", [("betas", [0.9, "x"]), ("cameras", ["wrist", 3]), ("unet_down_dims", [8, 1.5])])
+def test_a_tuple_set_value_with_an_element_of_the_wrong_type_is_refused(key, value):
+    from baselines.dp.configuration_dp import DPConfig
+    from phaforce_bench.app.train import check_overrides
+
+    with pytest.raises(ValueError, match=rf"--set {key}=.*DPConfig.{key} holds (float|str|int)s .*got {value[1]!r}"):
+        check_overrides(DPConfig, {key: value})
+    check_overrides(DPConfig, {"betas": [0.9, 1], "cameras": ["wrist"], "unet_down_dims": [8, 16]})  # ints are numbers
+
+
+def test_validity_refuses_episodes_whose_last_seed_is_out_of_range_before_any_episode(capsys):
+    from phaforce_bench.app.options import MAX_SEED
+
+    assert main(["validity", "--tasks", "charger", "--seed", str(MAX_SEED), "--episodes", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "--seed" in err and str(MAX_SEED + 1) in err

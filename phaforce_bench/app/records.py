@@ -16,12 +16,13 @@ import dataclasses
 import hashlib
 import json
 import os
+import time
 from pathlib import Path
 
 from phaforce_bench.core.executor import EXECUTOR_VERSION
 from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
 from phaforce_bench.lib.version import code_version
-from phaforce_bench.reporting.summary import summary_path, summary_record
+from phaforce_bench.reporting.summary import RecordError, summary_path, summary_record, trial_row
 
 
 def file_sha256(path):
@@ -74,6 +75,14 @@ def progress_path(jsonl):
     return jsonl.with_name(f".{jsonl.name}.partial")
 
 
+def _is_json(line):
+    try:
+        json.loads(line)
+    except json.JSONDecodeError:
+        return False
+    return True
+
+
 class TrialRecords:
     """The files of one evaluation of the run `record`: `jsonl` (None: write nothing), its summary and progress."""
 
@@ -85,17 +94,24 @@ class TrialRecords:
 
     def resume(self, seed, trials):
         """The leading trials of the progress file that this evaluation would produce: same run record (run_id),
-        trial i with seed + i. A torn last line (a kill mid-write) ends the list."""
+        trial i with seed + i. A torn last line (a kill mid-write) ends the list; a file holding a line that is not
+        a trial is set aside (renamed .<name>.partial.malformed-<time>, with a warning) and the work redone."""
         if not self.partial or not self.partial.exists():
             return []
+        try:
+            lines = self.partial.read_text().splitlines()
+        except (OSError, UnicodeDecodeError) as e:
+            return self._set_aside(f"not readable ({e})")
         rows = []
-        for i, line in enumerate(self.partial.read_text().splitlines()[:trials]):
+        for i, line in enumerate(lines[:trials]):
+            if i == len(lines) - 1 and not _is_json(line):
+                break  # the torn last line of a killed evaluation: the trial is run again
             try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                break
+                row = trial_row(self.partial, i + 1, line)
+            except RecordError as e:
+                return self._set_aside(str(e).removeprefix(f"{self.partial}: "))
             if (row.get("run", {}).get("run_id") != self.record["run_id"] or row.get("trial") != i
-                    or row.get("seed") != seed + i):
+                    or row["seed"] != seed + i):
                 if not rows:
                     self.log(f"{self.partial}: the progress of another evaluation (run, seeds): starting over")
                 break
@@ -103,6 +119,13 @@ class TrialRecords:
         if rows:
             self.log(f"resuming after {len(rows)} finished trials of {self.partial}")
         return rows
+
+    def _set_aside(self, why):
+        """Rename the progress file out of the way (kept for a look, never read again) and start over."""
+        aside = self.partial.with_name(f"{self.partial.name}.malformed-{time.strftime('%Y%m%d-%H%M%S')}")
+        os.replace(self.partial, aside)
+        self.log(f"warning: {self.partial}: {why}; set aside as {aside.name}, the evaluation starts over")
+        return []
 
     def start(self, rows):
         """A progress file holding `rows` (the resumed trials; none for a fresh start)."""

@@ -1,5 +1,7 @@
 """`phaforce-bench tables`: the paper's tables from evaluation records, and the paper's own numbers beside them."""
 
+from pathlib import Path
+
 
 def add_arguments(p):
     p.add_argument("results", nargs="+", help="eval *.summary.json files, or folders holding eval_*.summary.json")
@@ -11,6 +13,10 @@ def main(args):
     from phaforce_bench.reporting.tables import (all_tables, load_outcomes, load_summaries, summary_files,
                                                  to_markdown, write_tables)
 
+    from phaforce_bench.lib.io import check_writable
+
+    if args.out:  # a folder (made if missing), checked before any record is read
+        check_writable(Path(args.out) / "main.md", "--out")
     files = summary_files(args.results)
     ours, paper = all_tables(load_summaries(files), args.profile, load_outcomes(files))
     if args.out:

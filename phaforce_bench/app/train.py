@@ -27,9 +27,11 @@ def _type_ok(value, kind):
 
 def check_overrides(config_class, overrides):
     """Refuse, before any work, an override (--set KEY=VALUE) of a field `config_class` lacks or of the wrong type:
-    a ValueError naming --set, the key and the field's type (or the known fields)."""
+    a ValueError naming --set, the key and the field's type (or the known fields). A tuple field's elements are
+    typed by its default's (betas: numbers, cameras: strings), where the default has any."""
     hints = typing.get_type_hints(config_class)
     known = {f.name: hints.get(f.name, f.type) for f in fields(config_class)}
+    defaults = config_class()
     for key, value in overrides.items():
         if key not in known:
             raise ValueError(f"--set {key}: {config_class.__name__} has no field {key!r}; known: "
@@ -38,6 +40,13 @@ def check_overrides(config_class, overrides):
         if not _type_ok(value, kind):
             raise ValueError(f"--set {key}={value!r}: {config_class.__name__}.{key} expects "
                              f"{getattr(kind, '__name__', kind)}, got {type(value).__name__}")
+        default = getattr(defaults, key)
+        if kind is tuple and default:
+            element = type(default[0])
+            for item in value:
+                if not _type_ok(item, element):
+                    raise ValueError(f"--set {key}={value!r}: {config_class.__name__}.{key} holds {element.__name__}s "
+                                     f"(default {list(default)}), got {item!r}")
 
 
 def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,

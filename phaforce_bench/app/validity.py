@@ -71,9 +71,10 @@ def add_arguments(p):
 def main(args):
     import sys
 
-    from phaforce_bench.app.options import command_record, print_record
+    from phaforce_bench.app.options import check_seed_range, command_record, print_record
     from phaforce_bench.lib.io import check_writable
 
+    check_seed_range(args.seed, args.episodes)
     if args.out:
         check_writable(args.out, "--out")
     tasks = args.tasks or task_names()

@@ -2,23 +2,19 @@
 as a paired comparison of two methods on the same seeds (McNemar's exact test). `phaforce-bench diag compare-records`
 and `phaforce-bench diag paired` print these tables."""
 
-import json
 from pathlib import Path
 
 from phaforce_bench.lib.stats import mcnemar_exact
-from phaforce_bench.reporting.tables import RecordError, load_outcomes, paired_counts
+from phaforce_bench.reporting.summary import RecordError, read_trials
+from phaforce_bench.reporting.tables import load_outcomes, paired_counts
 
 DEFAULT_TASKS = ("charger", "usb", "drawer", "wipe-id", "wipe-ood")
 
 
 def load_trials(path):
     """{seed: (success, metrics)} of one per-trial eval JSONL; load_outcomes keeps only success, this compares
-    metrics too. Unreadable trials are an error naming the file."""
-    try:
-        rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
-    except (OSError, json.JSONDecodeError) as e:
-        raise RecordError(f"{path}: not readable per-trial JSONL ({e})") from None
-    return {r["seed"]: (r["success"], r["metrics"]) for r in rows if "seed" in r}
+    metrics too. A line that is not a trial is an error naming the file and the line (summary.read_trials)."""
+    return {r["seed"]: (r["success"], r.get("metrics", {})) for r in read_trials(path)}
 
 
 def _same(x, y):

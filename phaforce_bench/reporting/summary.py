@@ -74,6 +74,36 @@ def _got(x):
     return f"{x!r} (a {type(x).__name__})"
 
 
+def trial_row(trials, n, line):
+    """Line `n` of the trials file as a trial row: a JSON object with bool success, int seed and (where present) a
+    run record; else RecordError naming the file, the line and the field."""
+    where = f"{trials}: line {n}"
+    try:
+        row = json.loads(line)
+    except json.JSONDecodeError as e:
+        raise RecordError(f"{where}: not a JSON line ({e})") from None
+    if not isinstance(row, dict):
+        raise RecordError(f"{where}: {row!r} is not a trial; expected a JSON object")
+    if not isinstance(row.get("success"), bool):
+        raise RecordError(f"{where}: success is {repr(row['success']) if 'success' in row else 'missing'}; "
+                          f"expected true or false")
+    if not isinstance(row.get("seed"), int) or isinstance(row["seed"], bool):
+        raise RecordError(f"{where}: seed is {repr(row['seed']) if 'seed' in row else 'missing'}; expected an integer")
+    if "run" in row:
+        check_run(where, row["run"])
+    return row
+
+
+def read_trials(path):
+    """The trial rows of a per-trial JSONL file (<name>.jsonl), each checked by trial_row; blank lines skipped.
+    RecordError naming the file if it cannot be read."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise RecordError(f"{path}: not readable per-trial JSONL ({e})") from None
+    return [trial_row(path, n, line) for n, line in enumerate(lines, 1) if line.strip()]
+
+
 def check_run(where, run):
     """`run` is a run record (a dict with a string method and task), else RecordError naming `where`."""
     if not isinstance(run, dict):

@@ -16,12 +16,11 @@ paper, prints the rate alone.
 
 import csv
 import io
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from phaforce_bench.reporting import paper_results
-from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_run, check_versions, read_summary,
+from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_versions, read_summary, read_trials,
                                               trials_path)
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
 
@@ -67,45 +66,20 @@ def load_summaries(paths):
 def load_outcomes(paths):
     """{(method, profile): {task: {seed: success}}} from the per-trial JSONL beside each summary file (<name>.jsonl
     next to <name>.summary.json): what a paired comparison needs. A summary copied without its trials has no
-    pairs ("-" in the paired table); trials that cannot be read, or a line that is not a trial (_trial_row), are
+    pairs ("-" in the paired table); trials that cannot be read, or a line that is not a trial (summary.trial_row), are
     an error naming the file and the line."""
     out = {}
     for path in sorted(Path(p) for p in paths):
         trials = trials_path(path)
         if not trials.exists():
             continue
-        try:
-            lines = trials.read_text().splitlines()
-        except (OSError, UnicodeDecodeError) as e:
-            raise RecordError(f"{trials}: the trials of {path.name} are not readable JSONL ({e})") from None
-        rows = [_trial_row(trials, n, line) for n, line in enumerate(lines, 1) if line.strip()]
-        rows = [r for r in rows if "run" in r]  # lines written before run records existed: no pairs
+        rows = [r for r in read_trials(trials) if "run" in r]  # lines written before run records existed: no pairs
         if not rows:
             continue
         run = rows[0]["run"]
         out.setdefault((run["method"], run.get("profile") or "?"), {})[run["task"]] = \
             {r["seed"]: bool(r["success"]) for r in rows}
     return out
-
-
-def _trial_row(trials, n, line):
-    """Line `n` of the trials file as a trial row: a JSON object with bool success, int seed and (where present) a
-    run record; else RecordError naming the file, the line and the field."""
-    where = f"{trials}: line {n}"
-    try:
-        row = json.loads(line)
-    except json.JSONDecodeError as e:
-        raise RecordError(f"{where}: not a JSON line ({e})") from None
-    if not isinstance(row, dict):
-        raise RecordError(f"{where}: {row!r} is not a trial; expected a JSON object")
-    if not isinstance(row.get("success"), bool):
-        raise RecordError(f"{where}: success is {repr(row['success']) if 'success' in row else 'missing'}; "
-                          f"expected true or false")
-    if not isinstance(row.get("seed"), int) or isinstance(row["seed"], bool):
-        raise RecordError(f"{where}: seed is {repr(row['seed']) if 'seed' in row else 'missing'}; expected an integer")
-    if "run" in row:
-        check_run(where, row["run"])
-    return row
 
 
 def _by_method(summaries, profile=None):

@@ -13,6 +13,9 @@ from phaforce_bench.lib.io import atomic_write_bytes
 from phaforce_bench.core.registry import method_class
 
 FORMAT = "phaforce-bench/policy-v2"  # v2: records the task the policy was trained for
+# The payload's keys and their types (read_checkpoint checks them, naming the first that is wrong).
+PAYLOAD_KEYS = {"method": str, "config": dict, "shapes": dict, "task": (dict, type(None)), "state_dict": dict,
+                "meta": dict}
 
 
 def save_policy(policy, path, meta=None):
@@ -43,6 +46,13 @@ def read_checkpoint(path):
         found = payload.get("format") if isinstance(payload, dict) else None
         hint = " (an older checkpoint format: retrain with this version)" if str(found).startswith("phaforce-bench/") else ""
         raise ValueError(f"{path}: not a phaforce-bench checkpoint (expected format {FORMAT!r}, found {found!r}){hint}")
+    for key, kind in PAYLOAD_KEYS.items():  # what save_policy writes: a file with the format and less is broken
+        if not isinstance(payload.get(key), kind):
+            got = "missing" if key not in payload else f"a {type(payload[key]).__name__}"
+            names = " or ".join(k.__name__ if k is not type(None) else "null" for k in
+                                (kind if isinstance(kind, tuple) else (kind,)))
+            raise ValueError(f"{path}: a {FORMAT} checkpoint whose {key!r} is {got}; expected {names} "
+                             f"(not written by save_policy: damaged or hand-made?)")
     return payload
 
 
