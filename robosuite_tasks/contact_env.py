@@ -34,6 +34,7 @@ from robosuite.utils.observables import Observable, sensor
 from phaforce_bench.lib.checks import check_int, check_number
 from phaforce_bench.lib.constants import ACTION_DIM, CONTROL_FREQ, DEFAULT_CAMERAS, GRIPPER_WIDTH_RANGE, OBS_MODES
 from phaforce_bench.lib.geometry import validate_quat
+from phaforce_bench.lib.spec import EnvParameter, declared_parameters
 from robosuite_tasks.cameras import (
     CAMERA_MJCF_NAMES,
     apply_fast_render_settings,
@@ -128,7 +129,19 @@ class ContactRichEnv(ManipulationEnv):
             camera_segmentations: fixed by the scene (FIXED_ROBOSUITE_ARGS); only their fixed
             value is accepted. controller_configs is refused: see stiffness and damping_ratio.
         Other robosuite arguments (render_collision_mesh, render_gpu_device_id, ...) pass through.
+
+    PARAMETERS: the keyword parameters a user may vary (`--env NAME=VALUE`, `run --sweep`), with the types and
+    ranges __init__ checks them against (`check_parameter`); a subclass adds its own. The protocol's and
+    robosuite's plumbing (obs_mode, cameras, renderers, seed, ...) is set by the commands, not declared.
     """
+
+    PARAMETERS = (
+        EnvParameter("horizon", int, low=1, unit="control steps", doc="episode length"),
+        EnvParameter("perception_noise", float, low=0.0, size=2, unit="position m, angle rad",
+                     doc="sigma of the per-episode perception error of the state observation"),
+        EnvParameter("wrench_noise_std", float, low=0.0, size=2, unit="force N, torque N*m",
+                     doc="sigma of the white noise of each F/T sample"),
+    )
 
     # Seconds of physics run at reset with the arm holding its start pose, so contacts set up by
     # `_reset_task` (e.g. a grasped tool) carry their load before the F/T history starts.
@@ -183,17 +196,15 @@ class ContactRichEnv(ManipulationEnv):
                 "indicator (1.0 when the task succeeds, else 0.0); no shaped reward is defined for them"
             )
         seed = check_seed(seed)
+        horizon = self.check_parameter("horizon", horizon)
         self.obs_mode = obs_mode
         self.public_camera_names = self._resolve_cameras(obs_mode, camera_names, use_camera_obs)
-        noise = np.asarray(perception_noise, dtype=np.float64)
-        if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
-            raise ValueError(f"perception_noise={perception_noise!r}: expected (position m, angle rad) >= 0")
-        self.perception_noise = noise
+        self.perception_noise = np.array(self.check_parameter("perception_noise", perception_noise))
         self.camera_sizes = camera_sizes(self.public_camera_names, camera_size, camera_heights, camera_widths)
         sizes = set(self.camera_sizes.values())
         self.camera_size = sizes.pop() if len(sizes) == 1 else None  # (height, width) that every camera shares
         self.gains = ImpedanceGains(stiffness=tuple(stiffness), damping_ratio=damping_ratio)
-        self.wrench_noise_std = tuple(wrench_noise_std)
+        self.wrench_noise_std = self.check_parameter("wrench_noise_std", wrench_noise_std)
         self.render_quality = render_quality
         self.table_full_size = TABLE_FULL_SIZE
         self.table_offset = np.array((0.0, 0.0, TABLE_TOP_Z))
@@ -226,6 +237,12 @@ class ContactRichEnv(ManipulationEnv):
             **kwargs,
         )
         self.use_camera_obs = bool(self.public_camera_names)  # robosuite's flag, true to what the env observes
+
+    @classmethod
+    def check_parameter(cls, name, value):
+        """`value` of the declared parameter `name` as its type, or a ValueError saying what it takes: the one
+        check of __init__ and of `--env` (TaskSpec.check_env_overrides)."""
+        return declared_parameters(cls)[name].parse(value)
 
     @staticmethod
     def _check_fixed_robosuite_args(kwargs):

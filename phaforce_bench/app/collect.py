@@ -123,13 +123,18 @@ def consolidate(out, shard_dir, spec, obs_mode, seed, env_kwargs, keep_failures)
     return attempts
 
 
-def _check_compatible(out, spec, obs_mode, seed):
-    """An existing <out> must be a readable dataset of the same task, obs mode and base seed."""
+def _check_compatible(out, spec, obs_mode, seed, env_kwargs):
+    """An existing <out> must be a readable dataset of the same task, obs mode, base seed and environment
+    arguments (--env: one dataset, one environment)."""
     meta = read_metadata(out)  # DatasetError naming the file if corrupt
     want = {"task": spec.name, "obs_mode": obs_mode, "seed": seed}
     have = {k: (meta.get(k).item() if hasattr(meta.get(k), "item") else meta.get(k)) for k in want}
     if have != want:
         raise DatasetError(f"{out}: holds {have}, this run asks for {want}; choose another --out")
+    had = meta.get("env_args", {}).get("env_kwargs")
+    if had is not None and had != json.loads(json.dumps(env_kwargs)):  # as the file stores them
+        raise DatasetError(f"{out}: collected with environment arguments {had}, this run asks for {env_kwargs}; "
+                           "choose another --out")
 
 
 def _drop_if_empty(out, shard_dir):
@@ -147,9 +152,11 @@ def _drop_if_empty(out, shard_dir):
 
 # ---------------------------------------------------------------- collect
 def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failures=False,
-            env_overrides=None, progress=True, log=print, imports=()):
+            env_overrides=None, progress=True, log=print, imports=(), camera_size=None):
     """Collect `episodes` demonstrations of `task` into `out`; returns a summary dict.
 
+    env_overrides: parameters the task's environment declares (--env), checked before any episode runs;
+    camera_size: the image size in image mode (default the environment's). Both are recorded in the dataset.
     Workers look the task up by name. A task registered at run time (register_task, not an entry
     point) is found by spawned workers only through `imports`: modules they import first.
     """
@@ -161,15 +168,17 @@ def collect(task, episodes, out, obs_mode="state", seed=0, workers=1, keep_failu
     workers = check_int("workers", workers, lo=1)
     if obs_mode not in ("image", "state"):
         raise ValueError(f"--obs {obs_mode!r}: expected 'image' or 'state'")
+    env_overrides = spec.check_env_overrides(env_overrides or {})
+    if camera_size is not None:
+        env_overrides["camera_size"] = check_int("camera_size", camera_size, lo=1)
     check_writable(out, "--out")
-    env_overrides = dict(env_overrides or {})
     env_kwargs = {**spec.env_kwargs, "obs_mode": obs_mode, **env_overrides}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     shard_dir = out.with_name(out.name + ".episodes")
     shard_dir.mkdir(exist_ok=True)
     if out.exists():
-        _check_compatible(out, spec, obs_mode, seed)
+        _check_compatible(out, spec, obs_mode, seed, env_kwargs)
 
     def cons():
         return consolidate(out, shard_dir, spec, obs_mode, seed, env_kwargs, keep_failures)
@@ -255,7 +264,7 @@ def summarize(out, attempts, log=print):
 
 # ---------------------------------------------------------------- `phaforce-bench collect`
 def add_arguments(p):
-    from phaforce_bench.app.options import COUNT, SEED, add_import_option, int_at_least
+    from phaforce_bench.app.options import COUNT, SEED, add_import_option, config_override, int_at_least
 
     p.add_argument("--task", required=True, help="a registered task (phaforce-bench tasks lists them)")
     p.add_argument("--episodes", type=COUNT, default=80, help="demonstrations to keep (default 80, as in the paper)")
@@ -265,20 +274,18 @@ def add_arguments(p):
     p.add_argument("--workers", type=COUNT, default=1, help="spawned worker processes")
     p.add_argument("--keep-failures", action="store_true", help="keep episodes 0..N-1 whatever their outcome")
     p.add_argument("--camera-size", type=int_at_least(8), default=84, help="image size in image mode")
+    p.add_argument("--env", action="append", default=[], type=config_override, metavar="KEY=VALUE",
+                   help="set a parameter the task's environment declares, e.g. --env board_raise=0.02 (checked "
+                        "before any episode runs, recorded in the dataset)")
     add_import_option(p)
 
 
 def main(args):
-    import sys
-
-    from phaforce_bench.app.options import check_seed_range, run_imports
+    from phaforce_bench.app.options import check_seed_range, run_imports, warn_above_cores
 
     run_imports(args)
     check_seed_range(args.seed, args.episodes if args.keep_failures else MAX_ATTEMPTS_FACTOR * args.episodes)
-    cores = os.cpu_count()
-    if cores and args.workers > cores:
-        print(f"phaforce-bench collect: warning: --workers {args.workers} is more than this machine's {cores} "
-              f"cores; the workers share them, so each episode runs slower", file=sys.stderr)
-    overrides = {"camera_size": args.camera_size} if args.obs == "image" else {}
+    warn_above_cores("collect", args.workers, "each episode runs slower")
     collect(args.task, args.episodes, args.out, obs_mode=args.obs, seed=args.seed, workers=args.workers,
-            keep_failures=args.keep_failures, env_overrides=overrides, imports=args.imports)
+            keep_failures=args.keep_failures, env_overrides=dict(args.env), imports=args.imports,
+            camera_size=args.camera_size if args.obs == "image" else None)

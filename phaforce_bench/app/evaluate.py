@@ -29,9 +29,8 @@ from phaforce_bench.reporting.summary import summarise, summary_path
 from phaforce_bench.reporting.video import annotated_frames, check_video_path, write_video
 
 
-def _check_outputs(policy, spec, jsonl, video, env_overrides):
-    """Refuse, before any work, a policy trained on other phases, an output that cannot be written and an
-    environment parameter the task does not take."""
+def _check_outputs(policy, spec, jsonl, video):
+    """Refuse, before any work, a policy trained on other phases and an output that cannot be written."""
     if policy.task is not None:
         spec.check_policy_task(policy.task.signature())
     if jsonl:
@@ -40,7 +39,6 @@ def _check_outputs(policy, spec, jsonl, video, env_overrides):
     if video:
         check_video_path(video, "--video")
         check_writable(video, "--video")
-    spec.check_env_overrides(env_overrides)
 
 
 def _make_env(spec, policy, env_overrides, video, video_size):
@@ -83,13 +81,14 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     resume: reuse the trials an interrupted evaluation of the same run (same run record: checkpoint,
     config, task and executor; the code version may differ, each trial records its own) left in its progress
     file; each trial is seeded on its own, so the result equals an uninterrupted evaluation.
-    env_overrides: environment parameters set on top of the task's (e.g. {"board_raise": 0.02}), recorded.
+    env_overrides: environment parameters set on top of the task's (e.g. {"board_raise": 0.02}): parameters its
+    environment declares, checked and typed (TaskSpec.check_env_overrides); the typed values are recorded.
     """
     trials = check_int("trials", trials, lo=1)
     seed = check_int("seed", seed, lo=0)
     executor_config = executor_config or ExecutorConfig()
-    env_overrides = dict(env_overrides or {})
-    _check_outputs(policy, spec, jsonl, video, env_overrides)
+    env_overrides = spec.check_env_overrides(env_overrides or {})
+    _check_outputs(policy, spec, jsonl, video)
     record = run_record(policy, spec, executor_config, checkpoint, meta, env_overrides)
     records = TrialRecords(jsonl, record, log)
 
@@ -132,7 +131,8 @@ def add_arguments(p):
     p.add_argument("--resume", action="store_true", help="reuse the finished trials an interrupted evaluation of "
                                                          "the same run left (its .partial progress file)")
     p.add_argument("--env", action="append", default=[], type=config_override, metavar="KEY=VALUE",
-                   help="set an environment parameter on top of the task's, e.g. --env board_raise=0.02 (recorded)")
+                   help="set a parameter the task's environment declares, e.g. --env board_raise=0.02 (checked "
+                        "before any work, recorded); an unknown KEY's error lists them")
     add_import_option(p)
 
 
@@ -146,6 +146,7 @@ def main(args):
         check_video_path(args.video, "--video")  # before loading the policy; evaluate() checks it again
     check_seed_range(args.seed, args.trials)
     spec = get_task(args.task)
+    env = spec.check_env_overrides(dict(args.env))  # before the checkpoint loads
     jsonl = args.out or str(Path(args.checkpoint).with_name(f"eval_{spec.name}_seed{args.seed}.jsonl"))
     check_writable(jsonl, "--out")
     policy, meta = load_policy(args.checkpoint, task=spec)  # refuses a task with other phases
@@ -154,5 +155,5 @@ def main(args):
     header = {k: v for k, v in command_record(None).items() if k != "results"}
     evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
-             header=header, resume=args.resume, env_overrides=dict(args.env))
+             header=header, resume=args.resume, env_overrides=env)
     print(f"wrote {jsonl} and {summary_path(jsonl)}")

@@ -16,6 +16,8 @@ force: delta_xi*_i = alpha_i w_i on comply channels, and alpha_z (F_z - F_z*) wh
 target force. Tests check that the teacher relieves over-pressure and lateral load.
 """
 
+import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -78,6 +80,101 @@ class Phase:
         return channel_mask(self.subspace)
 
 
+_KIND_NAMES = {float: "float", int: "int", bool: "bool"}
+
+
+@dataclass(frozen=True)
+class EnvParameter:
+    """One keyword parameter of a task's environment that a user may vary (`--env NAME=VALUE`, `run --sweep`).
+
+    An environment class declares them in its `PARAMETERS` tuple, and its __init__ checks each value through the
+    declaration (`ContactRichEnv.check_parameter`), so the range a user is told is the one the env enforces.
+
+    kind: float, int or bool. low, high: the accepted range (floats and ints; open ends where low_open /
+    high_open); values are always finite. unit, doc: what the number measures, said in errors and listings.
+    size: 0 for one value; n > 0 for a sequence of n values, each of `kind` in the range (e.g. a pair of sigmas).
+    """
+
+    name: str
+    kind: type
+    low: float = -math.inf
+    high: float = math.inf
+    unit: str = ""
+    doc: str = ""
+    low_open: bool = False
+    high_open: bool = False
+    size: int = 0
+
+    def __post_init__(self):
+        if self.kind not in _KIND_NAMES:
+            raise ValueError(f"EnvParameter {self.name!r}: kind {self.kind!r} is not float, int or bool")
+        if not self.low <= self.high or self.size < 0:
+            raise ValueError(f"EnvParameter {self.name!r}: expected low <= high and size >= 0")
+
+    def describe(self):
+        """What the parameter takes, e.g. "float in [0, 0.1] (m)", "int >= 1 (control steps)"."""
+        kind = _KIND_NAMES[self.kind]
+        text = f"{self.size} {kind}s" if self.size else kind
+        if self.kind is not bool:
+            lo = f"{'>' if self.low_open else '>='} {self.low:g}" if self.low > -math.inf else ""
+            hi = f"{'<' if self.high_open else '<='} {self.high:g}" if self.high < math.inf else ""
+            if lo and hi:
+                text += (f"{' each' if self.size else ''} in {'(' if self.low_open else '['}{self.low:g}, "
+                         f"{self.high:g}{')' if self.high_open else ']'}")
+            elif lo or hi:
+                text += f" {lo or hi}"
+        return text + (f" ({self.unit})" if self.unit else "")
+
+    def parse(self, value):
+        """`value` as the parameter's type (a tuple where size > 0), or a ValueError naming the parameter, the value
+        and what it takes. Values as the CLI parses them (JSON) are accepted: an int for a float, a whole number for
+        an int, "true" / "false" for a bool; nan, inf and a bool for a number are not."""
+        if self.size:
+            items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+            typed = [self._scalar(v) for v in items] if items is not None and len(items) == self.size else None
+            if typed is None or None in typed:
+                raise ValueError(self._refusal(value))
+            return tuple(typed)
+        typed = self._scalar(value)
+        if typed is None:
+            raise ValueError(self._refusal(value))
+        return typed
+
+    def _scalar(self, value):
+        """One value as `kind` within the range, or None."""
+        if self.kind is bool:
+            if isinstance(value, (bool, np.bool_)):
+                return bool(value)
+            text = value.lower() if isinstance(value, str) else None
+            return {"true": True, "false": False}.get(text)
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            return None
+        try:
+            v = float(value)
+        except OverflowError:  # an int beyond every float is outside any finite range
+            return None
+        if self.kind is int:
+            if not v.is_integer():
+                return None
+            v = int(value) if isinstance(value, numbers.Integral) else int(v)  # big ints stay exact
+        ok = (math.isfinite(v) and (v > self.low if self.low_open else v >= self.low)
+              and (v < self.high if self.high_open else v <= self.high))
+        return v if ok else None
+
+    def _refusal(self, value):
+        article = "" if self.size else "an " if self.kind is int else "a "
+        return f"{self.name}={value!r}: expected {article}{self.describe()}" + (f"; {self.doc}" if self.doc else "")
+
+
+def declared_parameters(env_class):
+    """{name: EnvParameter} that `env_class` and its bases declare in `PARAMETERS`; a subclass's declaration of a
+    name replaces its base's."""
+    declared = {}
+    for klass in reversed(env_class.__mro__):
+        declared.update((p.name, p) for p in klass.__dict__.get("PARAMETERS", ()))
+    return declared
+
+
 @dataclass(frozen=True)
 class ValidityCheck:
     """One benchmark-validity check a task declares (`phaforce-bench validity` runs them after the expert).
@@ -97,7 +194,11 @@ class TaskSpec:
     Args:
         name: CLI name (e.g. "usb"); the registry's key (entry-point group `phaforce_bench.tasks`).
         env: the robosuite environment class as a "module:Class" reference (imported when an env is
-            made), or the name of a class already registered with robosuite.
+            made), or the name of a class already registered with robosuite. The class declares in
+            `PARAMETERS` (a tuple of EnvParameter) the keyword parameters a user may vary with
+            `--env NAME=VALUE` and `run --sweep NAME=...`, with the types and ranges its __init__ checks
+            (ContactRichEnv declares horizon and the noise sigmas; a task adds its own); every other keyword is
+            refused.
         phases: ordered phases; the phase label is an index into this tuple.
         labeller: (signals, geometry) -> (contact (T,) int, phase (T,) int), from recorded signals only
             (`signals`: dict of per-step arrays wrench (T,6), tcp_pose (T,7), gripper_width (T,1);
@@ -105,7 +206,8 @@ class TaskSpec:
         expert: (env, rng) -> scripted expert with reset(obs), act(obs) -> action (8,), `phase` (name)
             and `done` (bool); a callable or its "module:attr" reference.
         horizon: episode length in control steps.
-        env_kwargs: keyword arguments of the environment that define this task variant.
+        env_kwargs: keyword arguments of the environment that define this task variant (any keyword: they are
+            the declaration's, not a user's).
         metrics: names of the per-episode metrics `episode_metrics` returns.
         episode_metrics: (evaluations: list of evaluate() dicts, phase labels (T,)) -> {name: value}.
         failure_modes: names of the ways a trial of the task can fail, which `failure_mode` tells apart.
@@ -208,32 +310,57 @@ class TaskSpec:
         belief = np.asarray(phase_belief, dtype=np.float64)
         return float(contact_prob) * (belief @ self.subspace_masks()) * np.asarray(channel_residual)
 
-    def env_parameters(self):
-        """The keyword parameters the task's environment class takes (its __init__ and its bases'), sorted."""
-        import inspect
-
-        import robosuite
-
+    @property
+    def env_class(self):
+        """The task's robosuite environment class (importing its module registers it with robosuite)."""
         if ":" in self.env:
             from phaforce_bench.lib.refs import resolve
 
-            cls = resolve(self.env)
-        else:
-            cls = robosuite.environments.REGISTERED_ENVS[self.env]
-        names = set()
-        for klass in cls.__mro__:
-            init = klass.__dict__.get("__init__")
-            if init is not None:
-                names |= {n for n, p in inspect.signature(init).parameters.items()
-                          if n != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
-        return sorted(names)
+            return resolve(self.env)
+        import robosuite
+
+        try:
+            return robosuite.environments.REGISTERED_ENVS[self.env]
+        except KeyError:
+            raise ValueError(f"task {self.name!r}: no robosuite environment is registered as {self.env!r}") from None
+
+    def env_parameters(self):
+        """The names of the parameters the task's environment class declares (`PARAMETERS`, merged over its
+        bases), sorted: what `--env NAME=VALUE` and `run --sweep NAME=...` may set."""
+        return sorted(declared_parameters(self.env_class))
+
+    def env_parameter(self, name):
+        """The EnvParameter `name` of the task's environment, or a ValueError listing the ones it declares."""
+        declared = declared_parameters(self.env_class)
+        if name not in declared:
+            raise ValueError(self._undeclared([name], declared))
+        return declared[name]
+
+    def _undeclared(self, names, declared):
+        cls = self.env_name
+        quoted = ", ".join(map(repr, names))
+        if not declared:
+            return (f"task {self.name!r} (environment {cls}) has no parameter {quoted}: its environment declares "
+                    f"none, so it takes no --env keys (declare PARAMETERS on {cls} to vary them)")
+        takes = "; ".join(f"{n}: {p.describe()}" for n, p in sorted(declared.items()))
+        return f"task {self.name!r} (environment {cls}) has no parameter {quoted}; it takes: {takes}"
 
     def check_env_overrides(self, overrides):
-        """ValueError naming any key the task's environment does not take."""
-        unknown = sorted(set(overrides) - set(self.env_parameters()))
+        """`overrides` ({name: value}, e.g. from --env) checked against the declared parameters, before any work:
+        the dict of typed values (EnvParameter.parse), or a ValueError that names --env, the key, the value and
+        what was expected (for an undeclared key: every parameter the task takes, with its range)."""
+        declared = declared_parameters(self.env_class)
+        unknown = [k for k in overrides if k not in declared]
         if unknown:
-            raise ValueError(f"task {self.name!r}: its environment ({self.env_name}) has no parameter "
-                             f"{', '.join(map(repr, unknown))}; it takes: {', '.join(self.env_parameters())}")
+            given = " ".join(f"{k}={overrides[k]!r}" for k in unknown)
+            raise ValueError(f"--env {given}: {self._undeclared(unknown, declared)}")
+        typed = {}
+        for key, value in overrides.items():
+            try:
+                typed[key] = declared[key].parse(value)
+            except ValueError as e:
+                raise ValueError(f"--env {e}") from None
+        return typed
 
     def make_env(self, obs_mode="state", **overrides):
         """The task's robosuite environment (Rizon 4s, its env_kwargs, its horizon) in `obs_mode`."""

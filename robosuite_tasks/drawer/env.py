@@ -23,7 +23,8 @@ from collections import OrderedDict
 import mujoco
 import numpy as np
 
-from phaforce_bench.lib.checks import check_number, check_range
+from phaforce_bench.lib.checks import check_range
+from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, yaw_to_quat
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
 from robosuite_tasks.drawer.constants import (
@@ -83,6 +84,15 @@ class DrawerOpening(ContactRichEnv):
         cabinet_yaw_range: +- yaw (rad) of the cabinet per episode, in [0, 0.35].
     """
 
+    # The (low, high) ranges are left undeclared (an ordered pair is no EnvParameter): __init__ checks them.
+    PARAMETERS = (
+        EnvParameter("success_opening", float, DETENT_TRAVEL, DRAWER_TRAVEL, "m", "opening that counts as success",
+                     low_open=True),
+        EnvParameter("binding_coeff", float, 0.0, 10.0, "N/N", "mu_bind, friction per N of lateral load"),
+        EnvParameter("jam_force", float, 0.0, 1000.0, "N", "lateral load that jams the drawer", low_open=True),
+        EnvParameter("cabinet_yaw_range", float, 0.0, 0.35, "rad", "+- yaw of the cabinet per episode"),
+    )
+
     def __init__(
         self,
         robots="Rizon4s",
@@ -95,13 +105,12 @@ class DrawerOpening(ContactRichEnv):
         horizon=HORIZON,
         **kwargs,
     ):
-        self.success_opening = check_number("success_opening", success_opening, DETENT_TRAVEL, DRAWER_TRAVEL, "m",
-                                            lo_open=True)
+        self.success_opening = self.check_parameter("success_opening", success_opening)
         self.breakaway_force_range = check_range("breakaway_force_range", breakaway_force_range, 0.0, 100.0, "N")
         self.kinetic_friction_range = check_range("kinetic_friction_range", kinetic_friction_range, 0.0, 50.0, "N")
-        self.binding_coeff = check_number("binding_coeff", binding_coeff, 0.0, 10.0, "N/N")
-        self.jam_force = check_number("jam_force", jam_force, 0.0, 1000.0, "N", lo_open=True)
-        self.cabinet_yaw_range = check_number("cabinet_yaw_range", cabinet_yaw_range, 0.0, 0.35, "rad")
+        self.binding_coeff = self.check_parameter("binding_coeff", binding_coeff)
+        self.jam_force = self.check_parameter("jam_force", jam_force)
+        self.cabinet_yaw_range = self.check_parameter("cabinet_yaw_range", cabinet_yaw_range)
         # Episode state, drawn in _reset_task.
         self.cabinet_pos = np.array([*CABINET_POS, TABLE_TOP_Z])
         self.cabinet_yaw = CABINET_YAW

@@ -9,7 +9,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from phaforce_bench.lib.checks import check_number
+from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import (
     axis_angle_to_quat,
     quat_multiply,
@@ -80,16 +80,25 @@ class PlugInEnv(ContactRichEnv):
     SOCKET_RGBA = (0.18, 0.2, 0.25, 1.0)
     name_prefix = "plug_in"
 
+    PARAMETERS = (
+        EnvParameter("socket_offset", float, -0.02, 0.02, "m",
+                     "calibration bias of the perceived socket position along world x"),
+        EnvParameter("clearance", float, 5e-5, 3e-3, "m", "single-side gap between pin and hole wall"),
+        EnvParameter("chamfer", float, 0.0, 3e-3, "m", "width of the 45-deg entrance bevel"),
+        EnvParameter("socket_xy_range", float, 0.0, 0.08, "m", "half-width of the socket x, y randomisation"),
+        EnvParameter("socket_yaw_range", float, 0.0, np.pi / 2, "rad", "half-width of the socket yaw randomisation"),
+    )
+
     def __init__(self, clearance=None, chamfer=CHAMFER, socket_xy_range=SOCKET_XY_RANGE,
                  socket_yaw_range=SOCKET_YAW_RANGE, socket_offset=0.0, horizon=HORIZON, **kwargs):
         """socket_offset: a calibration bias (m) of the perceived socket position along world x, added to each
         episode's perception error (0 in the tasks; `phaforce-bench run --sweep socket_offset=...` varies it)."""
         clearance = self._clearance if clearance is None else clearance
-        self.socket_offset = check_number("socket_offset", socket_offset, -0.02, 0.02, "m (perception bias)")
-        self.clearance = check_number("clearance", clearance, 5e-5, 3e-3, "m (single-side gap)")
-        self.chamfer = check_number("chamfer", chamfer, 0.0, 3e-3, "m (bevel width)")
-        self.socket_xy_range = check_number("socket_xy_range", socket_xy_range, 0.0, 0.08, "m (half-width)")
-        self.socket_yaw_range = check_number("socket_yaw_range", socket_yaw_range, 0.0, np.pi / 2, "rad (half-width)")
+        self.socket_offset = self.check_parameter("socket_offset", socket_offset)
+        self.clearance = self.check_parameter("clearance", clearance)
+        self.chamfer = self.check_parameter("chamfer", chamfer)
+        self.socket_xy_range = self.check_parameter("socket_xy_range", socket_xy_range)
+        self.socket_yaw_range = self.check_parameter("socket_yaw_range", socket_yaw_range)
         self.pin_length = self.PIN_LENGTH
         self.pin_half_xy = tuple(self.PIN_HALF_XY)
         self.hole_half_xy = tuple(h + self.clearance for h in self.PIN_HALF_XY)

@@ -9,7 +9,7 @@ from collections import OrderedDict
 import mujoco
 import numpy as np
 
-from phaforce_bench.lib.checks import check_number
+from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, wrap_half_turn, yaw_to_quat
 from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
 from robosuite_tasks.wiping.constants import (
@@ -76,12 +76,19 @@ class Wiping(ContactRichEnv):
         **kwargs: ContactRichEnv arguments (obs_mode, stiffness, horizon, ...).
     """
 
+    PARAMETERS = (
+        EnvParameter("board_raise", float, 0.0, MAX_BOARD_RAISE, "m",
+                     "height of the riser under the board (0: the demonstrations')"),
+        EnvParameter("erase_force_threshold", float, 0.0, unit="N", low_open=True,
+                     doc="sponge-board normal force above which covered cells are erased"),
+        EnvParameter("observe_board_height", bool, doc="put the perceived board height in the state observation"),
+    )
+
     def __init__(self, board_raise=0.0, erase_force_threshold=ERASE_FORCE_THRESHOLD, observe_board_height=False,
                  horizon=HORIZON, **kwargs):
-        self.observe_board_height = bool(observe_board_height)
-        self.board_raise = check_number("board_raise", board_raise, 0.0, MAX_BOARD_RAISE, "m")
-        self.erase_force_threshold = check_number("erase_force_threshold", erase_force_threshold, 0.0, np.inf, "N",
-                                                  lo_open=True, hi_open=True)
+        self.observe_board_height = self.check_parameter("observe_board_height", observe_board_height)
+        self.board_raise = self.check_parameter("board_raise", board_raise)
+        self.erase_force_threshold = self.check_parameter("erase_force_threshold", erase_force_threshold)
         # Board pose and perception errors are drawn in _reset_task; defaults let evaluate() run before it.
         self.board_pos = np.array((*BOARD_CENTER, self.board_top_z))
         self.board_yaw = 0.0

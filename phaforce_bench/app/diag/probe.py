@@ -6,9 +6,9 @@ environment once per setting, and rolls it out over seeds through the one execut
 calls fn before every Fast-rate policy.correct call (one call per control step) and collects what it returns in
 `probe.steps`; the per-episode rows are what the diagnostic computes from each (Episode, executor records, steps).
 
-Shared options: --checkpoint, --task, --seeds (1000-1019, 1000,1002 or both mixed), --env KEY=VALUE (an environment
-parameter on top of the task's, e.g. --env board_raise=0.02; --env horizon=48 shortens the episodes) and --out (the
-diagnostic's rows as JSON, written by write-then-rename).
+Shared options: --checkpoint, --task, --seeds (1000-1019, 1000,1002 or both mixed), --env KEY=VALUE (a parameter the
+task's environment declares, on top of the task's, e.g. --env board_raise=0.02; --env horizon=48 shortens the
+episodes; checked before the checkpoint loads) and --out (the diagnostic's rows as JSON, written by write-then-rename).
 """
 
 import argparse
@@ -60,7 +60,7 @@ def add_out_argument(p):
 
 def add_env_argument(p):
     p.add_argument("--env", action="append", default=[], type=config_override, metavar="KEY=VALUE",
-                   help="set an environment parameter on top of the task's, e.g. --env board_raise=0.02; "
+                   help="set a parameter the task's environment declares, e.g. --env board_raise=0.02; "
                         "--env horizon=48 ends the episodes after 48 control steps")
 
 
@@ -80,11 +80,17 @@ def add_board_raise_argument(p, default="0"):
 
 
 def env_overrides(args, *swept):
-    """--env as a dict; ValueError if it sets a parameter the diagnostic sweeps with its own option."""
+    """--env as a dict of typed values, checked against each --task (TaskSpec.check_env_overrides); ValueError if it
+    sets a parameter the diagnostic sweeps with its own option."""
+    from phaforce_bench.core.registry import get_task
+
     env = dict(args.env)
     for key in swept:
         if key in env:
             raise ValueError(f"--env {key}=...: set it with --{key.replace('_', '-')}")
+    tasks = getattr(args, "task", None) or ()  # one name, or a list (a diagnostic over tasks); none: checked later
+    for task in [tasks] if isinstance(tasks, str) else tasks:
+        env = get_task(task).check_env_overrides(env)
     return env
 
 
@@ -133,11 +139,7 @@ class Probe:
         from phaforce_bench.core.registry import get_task
 
         self.spec = get_task(task)
-        self.env_overrides = dict(env or {})
-        try:
-            self.spec.check_env_overrides(self.env_overrides)
-        except ValueError as e:
-            raise ValueError(f"--env: {e}") from None
+        self.env_overrides = self.spec.check_env_overrides(env or {})  # before the checkpoint loads
         self.policy, self.meta = load_policy(checkpoint, task=self.spec)
         self.steps = []  # what the on_correct hooks returned, one entry per Fast-rate call of this episode
         self._hook = None
