@@ -195,6 +195,19 @@ def test_sweep_values_are_finite_distinct_and_whole_steps_for_executor_settings(
     assert parse_sweep("latency_steps=0,3.0") == ("latency_steps", (0, 3))
 
 
+@pytest.mark.parametrize("sweep, words", [("board_raise=0,0.5", ["--sweep on wipe-id", "board_raise=0.5", "[0, 0.1]"]),
+                                          ("socket_offset=-0.03,0", ["--sweep on charger", "socket_offset=-0.03"]),
+                                          ("perception_noise=0,1", ["--sweep perception_noise", "2 floats"])])
+def test_sweep_values_outside_the_parameters_declared_range_are_refused_when_planned(tmp_path, capsys, sweep, words):
+    from phaforce_bench.app.cli import main
+
+    assert main(["run", "--profile", "cpu", "--tasks", "charger", "wipe-id", "--sweep", sweep, "--dry-run",
+                 "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
+    assert not (tmp_path / "r").exists()
+
+
 def test_a_plan_with_two_jobs_of_one_name_is_refused_before_any_runs(tmp_path):
     jobs = [Job("eval", "e", ["e"], done=Path(tmp_path / "e1")), Job("eval", "e", ["e"], done=Path(tmp_path / "e2"))]
     with pytest.raises(ValueError, match="two jobs named \\['e'\\]"):

@@ -139,3 +139,11 @@ def test_ctrl_c_during_collect_exits_130_in_one_line_and_leaves_no_empty_dataset
     assert code == 130
     assert err.strip().splitlines()[-1] == "phaforce-bench collect: interrupted" and "Traceback" not in err
     assert not out.exists() and not (tmp_path / "d.hdf5.episodes").exists()
+
+
+def test_run_warns_when_workers_exceed_the_cores(tmp_path, capsys, monkeypatch):
+    import os
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    code, err = run(["run", "--profile", "quick", "--workers", "4", "--dry-run", "--out", str(tmp_path / "r")], capsys)
+    assert code == 0 and "run: warning: --workers 4" in err and "2 cores" in err

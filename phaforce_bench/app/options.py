@@ -42,6 +42,14 @@ def check_seed_range(seed, count, option="--seed"):
                          f"{MAX_SEED}; choose {option} <= {MAX_SEED - count + 1}")
 
 
+def warn_above_cores(verb, workers, cost):
+    """A warning on stderr when --workers exceeds this machine's cores (the processes share them: `cost`)."""
+    cores = os.cpu_count()
+    if cores and workers > cores:
+        print(f"phaforce-bench {verb}: warning: --workers {workers} is more than this machine's {cores} cores; the "
+              f"workers share them, so {cost}", file=sys.stderr)
+
+
 def config_override(text):
     """argparse type: "key=value" -> (key, value), the value parsed as JSON where it is JSON."""
     key, sep, value = text.partition("=")

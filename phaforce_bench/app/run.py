@@ -38,7 +38,10 @@ def main(args):
     from phaforce_bench.app.runner.scheduler import plan_text
     from phaforce_bench.lib.io import check_writable
 
+    from phaforce_bench.app.options import warn_above_cores
+
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
+    warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
     out = Path(args.out or f"results/{profile.name}")
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter

@@ -181,6 +181,23 @@ def parse_sweep(text):
     return name, parsed
 
 
+def check_sweep_values(profile, param, values):
+    """Each value within the declared type and range of `param` on every task the sweep runs on (ValueError naming
+    --sweep, else the first eval job would refuse it only when it starts); executor settings are checked by
+    parse_sweep."""
+    if param in EXECUTOR_SWEEPS:
+        return
+    for task in sweep_tasks(profile, param):
+        declared = get_task(task).env_parameter(param)
+        if declared.size:
+            raise ValueError(f"--sweep {param}: a {declared.describe()}, not a number to sweep")
+        for value in values:
+            try:
+                declared.parse(value)
+            except ValueError as e:
+                raise ValueError(f"--sweep on {task}: {e}") from None
+
+
 def sweep_tasks(profile, param):
     """The profile's tasks a sweep of `param` runs on: every task for an executor setting, else each task whose
     environment takes the parameter, except a shifted copy of another (a task with train_task set, e.g.
@@ -198,6 +215,7 @@ def sweep_tasks(profile, param):
 def sweep_jobs(profile, out, param, values):
     """Eval jobs of every (method, task) of the run at each value of `param`, on the run's trained policies:
     out/sweeps/<param>=<value>/eval_<method>_<task>.jsonl."""
+    check_sweep_values(profile, param, values)
     jobs, tasks = [], sweep_tasks(profile, param)
     for method, task in evaluations(profile):
         if task not in tasks:
