@@ -203,3 +203,21 @@ def test_a_dataset_or_a_training_of_another_study_is_refused_before_its_job_is_s
     (tmp_path / "runs" / "rdp_usb" / "done").touch()
     with pytest.raises(ValueError, match=r"rdp_usb/config.json: \w+ = .*, this run's plan has"):
         check_results_folder(tmp_path, two, plan_jobs(two, tmp_path))
+
+
+def test_a_run_with_a_failed_job_reports_every_job_and_exits_non_zero(tmp_path, monkeypatch):
+    from phaforce_bench.app.cli import main
+    from phaforce_bench.app.runner import scheduler
+
+    def failing(job, logfile):
+        return subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"], stdout=logfile, stderr=subprocess.STDOUT)
+
+    real = scheduler.run_jobs
+    monkeypatch.setattr(scheduler, "run_jobs", lambda *a, **k: real(*a, launch=failing, **k))
+    monkeypatch.setitem(RUN_PROFILES, "toy", TOY)
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "--profile", "toy", "--out", str(tmp_path)])
+    text = str(exit_.value.code)
+    assert text.startswith("phaforce-bench run: 3 jobs did not finish") and "collect usb: exit status 3" in text
+    assert "eval dp on usb: not run: it needs 'train dp on usb', which failed" in text
+    assert json.loads((tmp_path / "run.json").read_text())["sessions"][-1]["failed"]  # recorded too
