@@ -5,7 +5,7 @@ import numpy as np
 import robosuite
 from gymnasium import spaces
 
-from phaforce_bench.lib.constants import CONTROL_FREQ
+from phaforce_bench.lib.constants import CONTROL_FREQ, SUCCESS_HOLD_STEPS
 from robosuite_tasks.cameras import CAMERA_MJCF_NAMES, DEFAULT_CAMERA_SIZE
 from robosuite_tasks.contact_env import ACTION_QUAT_TOL, check_seed
 
@@ -31,7 +31,8 @@ class ContactRichGymEnv(gym.Env):
     gripper width range. Any non-zero quaternion is accepted: the wrapper scales it to unit norm (one
     already within the env's tolerance is passed on unchanged and the env normalises it), so every
     `action_space.sample()` is a valid action; a zero quaternion has no orientation and is an error.
-    `terminated` is set on success or a simulation instability, `truncated` at the horizon.
+    `terminated` is set once the task's success condition has held for 0.5 s (protocol v3: info["success_held"]) or
+    on a simulation instability, `truncated` at the horizon.
     `render_mode="rgb_array"` shows the first camera, or the `left` camera if the env has none.
     """
 
@@ -69,12 +70,16 @@ class ContactRichGymEnv(gym.Env):
         seed = check_seed(seed)  # before Gymnasium's own check, which refuses numpy ints
         super().reset(seed=seed)
         obs = self.env.reset(seed=seed)
+        self._held = 0  # consecutive steps the task's success condition has held
         return self._filter(obs), {}
 
     def step(self, action):
         obs, reward, done, info = self.env.step(self.unit_quaternion_action(action))
         evaluation = info["evaluate"]
-        terminated = bool(evaluation["success"] or evaluation["unstable"])
+        # Protocol v3: success is the condition held for SUCCESS_HOLD_STEPS (0.5 s), not a momentary touch.
+        self._held = self._held + 1 if evaluation["success"] else 0
+        info["success_held"] = self._held >= SUCCESS_HOLD_STEPS
+        terminated = bool(info["success_held"] or evaluation["unstable"])
         truncated = bool(done and not terminated)
         return self._filter(obs), reward, terminated, truncated, info
 

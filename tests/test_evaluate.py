@@ -223,9 +223,10 @@ def _episode(phases, forces, success, reason="horizon"):
     """An executor Episode as score_trial reads it: per-step evaluate() dicts, the labeller's inputs, the outcome."""
     from phaforce_bench.core.rollout import Episode
 
-    return Episode(seed=0, signals={}, actions=np.zeros((len(phases), 8)), images={},
-                   evaluations=[{"normal_force": f} for f in forces], expert_phase=np.zeros(len(phases), int),
-                   success=success, termination_reason=reason, geometry={"phases": phases})
+    evaluations = [{"normal_force": f, "success": success and i == len(forces) - 1} for i, f in enumerate(forces)]
+    return Episode(seed=0, signals={}, actions=np.zeros((len(phases), 8)), images={}, evaluations=evaluations,
+                   expert_phase=np.zeros(len(phases), int), success=success, termination_reason=reason,
+                   geometry={"phases": phases}, success_step=len(phases) - 1 if success else None)
 
 
 def test_a_trial_is_scored_by_the_furthest_phase_its_signals_reach():
@@ -233,14 +234,16 @@ def test_a_trial_is_scored_by_the_furthest_phase_its_signals_reach():
 
     spec = _scored_spec()
     row = score_trial(spec, _episode([0, 1, 1, 0], [0.0, 3.0, 12.0, 1.0], success=False), trial=2, seed=9)
-    assert list(row) == ["trial", "seed", "success", "length", "termination_reason", "phase_reached", "failure_reason",
-                         "failure_mode", "metrics", "histograms"]  # the JSONL line's order, "run" appended after
+    assert list(row) == ["trial", "seed", "success", "success_step", "success_at_end", "length", "termination_reason",
+                         "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms"]  # "run" after
     assert (row["trial"], row["seed"], row["success"], row["length"]) == (2, 9, False, 4)
     assert row["phase_reached"] == "press" and row["failure_reason"] == "horizon in phase 'press'"
     assert row["failure_mode"] == "pressed_too_little" and row["metrics"] == {"peak_force": 12.0}
     assert row["histograms"] == {"normal_force": [1, 0, 1]}  # the press steps only: 3 N and 12 N
     done = score_trial(spec, _episode([0, 1, 2], [0.0, 9.0, 0.0], success=True, reason="success"), trial=0, seed=1)
     assert done["phase_reached"] == "done" and done["failure_reason"] is None and done["failure_mode"] is None
+    assert (done["success_step"], done["success_at_end"], row["success_step"], row["success_at_end"]) == \
+        (2, True, None, False)
     json.dumps(done)  # plain JSON types: a JSONL line as it is
 
 
@@ -276,8 +279,8 @@ def test_the_summary_counts_failures_by_phase_and_reads_back_through_the_tables_
     files = summary_files([tmp_path])
     assert files == [summary_path(jsonl)]
     assert load_summaries(files) == {("test-hover", "smoke"): {spec.name: json.loads(json.dumps(summary))}}
-    assert load_outcomes(files) == {("test-hover", "smoke"): {spec.name: {100: False, 101: False, 102: False,
-                                                                         103: True}}}
+    assert load_outcomes(files) == {("test-hover", "smoke"): {spec.name: {None: {100: False, 101: False, 102: False,
+                                                                                103: True}}}}  # by training seed (None: not in this hand-made record)
 
 
 def test_a_summary_without_its_run_record_is_refused_naming_the_file(tmp_path):

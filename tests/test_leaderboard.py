@@ -20,7 +20,8 @@ def record(folder, method, task, successes, trials=20, score=None, **run):
     metrics = {"wiping_score": score} if score is not None else {}
     results = {"task": task, "trials": trials, "successes": successes, "metrics": metrics}
     run = {"method": method, "profile": "cpu", "task": task, "config_hash": f"h-{method}", "code_version": "0.1.0",
-           "task_version": "1", "executor_version": 2, **run}
+           "task_version": "1", "executor_version": 2, "protocol": {"success_hold_steps": 12, "early_stop": True},
+           **run}
     (folder / f"eval_{method}_{task}.summary.json").write_text(json.dumps({"run": run, "results": results}))
 
 

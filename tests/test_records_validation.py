@@ -88,6 +88,16 @@ def test_tables_refuse_records_of_different_task_or_executor_versions_as_the_lea
     assert "eval_dp_charger.summary.json" in err and "eval_phaforce_charger.summary.json" in err
 
 
+@pytest.mark.parametrize("verb", ["tables", "leaderboard"])
+def test_records_of_protocol_v3_and_of_the_state_at_the_horizon_are_not_merged(tmp_path, capsys, verb):
+    v3 = {"success_hold_steps": 12, "early_stop": True}
+    write_summary(tmp_path, "eval_dp_charger", run={**RUN, "protocol": v3})
+    write_summary(tmp_path, "eval_phaforce_charger", run={**RUN, "method": "phaforce",
+                                                           "protocol": {**v3, "early_stop": False}})  # --no-early-stop
+    refused(capsys, verb, tmp_path, "cannot merge: the trials counted success held 12 steps, ending the episode",
+            "and the state at the horizon", "eval_phaforce_charger.summary.json")
+
+
 def test_tables_of_a_run_folder_read_its_eval_folder_and_an_unknown_profile_names_those_present(tmp_path, capsys):
     (tmp_path / "eval").mkdir()
     write_summary(tmp_path / "eval")

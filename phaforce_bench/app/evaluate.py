@@ -72,8 +72,12 @@ def _log_summary(summary, log):
 
 
 def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, video=None, video_size=256, log=print,
-             checkpoint=None, meta=None, header=None, resume=False, env_overrides=None):
+             checkpoint=None, meta=None, header=None, resume=False, env_overrides=None, early_stop=True):
     """Run `trials` episodes (trial i uses seed + i); returns the summary dict.
+
+    Protocol v3 (core.executor.run_episode): a trial succeeds when the task's success condition has held for 0.5 s,
+    and ends there. early_stop=False (`--no-early-stop`, a diagnostic) runs every trial to the horizon and counts
+    the state at the end, the protocol before v3; the records say which (run record "protocol").
 
     jsonl: write the per-trial lines there and the summary (with `header`, e.g. date, command and
     machine, and the run record) to <jsonl stem>.summary.json. checkpoint / meta: where the policy
@@ -89,7 +93,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
     executor_config = executor_config or ExecutorConfig()
     env_overrides = spec.check_env_overrides(env_overrides or {})
     _check_outputs(policy, spec, jsonl, video)
-    record = run_record(policy, spec, executor_config, checkpoint, meta, env_overrides)
+    record = run_record(policy, spec, executor_config, checkpoint, meta, env_overrides, early_stop)
     records = TrialRecords(jsonl, record, log)
 
     env = _make_env(spec, policy, env_overrides, video, video_size)
@@ -99,7 +103,7 @@ def evaluate(policy, spec, trials=20, seed=0, executor_config=None, jsonl=None, 
         for i in range(len(rows), trials):
             with_video = bool(video) and i == 0
             episode, executor_steps = run_episode(env, spec, policy, seed + i, config=executor_config,
-                                                  record_images=with_video)
+                                                  record_images=with_video, early_stop=early_stop)
             phases = episode_phases(spec, episode)
             rows.append({**score_trial(spec, episode, i, seed + i, phases), "run": record})
             records.add(rows[-1])
@@ -133,6 +137,9 @@ def add_arguments(p):
     p.add_argument("--env", action="append", default=[], type=config_override, metavar="KEY=VALUE",
                    help="set a parameter the task's environment declares, e.g. --env board_raise=0.02 (checked "
                         "before any work, recorded); an unknown KEY's error lists them")
+    p.add_argument("--no-early-stop", dest="early_stop", action="store_false",
+                   help="a diagnostic: run every trial to the horizon and count the state at its end (the protocol "
+                        "before v3) instead of ending it once success has held for 0.5 s; recorded")
     add_import_option(p)
 
 
@@ -155,5 +162,5 @@ def main(args):
     header = {k: v for k, v in command_record(None).items() if k != "results"}
     evaluate(policy, spec, trials=args.trials, seed=args.seed, jsonl=jsonl, video=args.video,
              executor_config=ExecutorConfig(latency_steps=args.latency), checkpoint=args.checkpoint, meta=meta,
-             header=header, resume=args.resume, env_overrides=env)
+             header=header, resume=args.resume, env_overrides=env, early_stop=args.early_stop)
     print(f"wrote {jsonl} and {summary_path(jsonl)}")

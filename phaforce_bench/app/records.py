@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from phaforce_bench.core.executor import EXECUTOR_VERSION
+from phaforce_bench.lib.constants import SUCCESS_HOLD_STEPS
 from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
 from phaforce_bench.lib.version import code_version
 from phaforce_bench.reporting.summary import RecordError, summary_path, summary_record, trial_row
@@ -34,14 +35,17 @@ def file_sha256(path):
 
 
 def config_hash(config):
-    """SHA-256 (first 16 hex digits) of the config's canonical JSON: equal configs, equal hashes."""
-    text = json.dumps(config.to_dict(), sort_keys=True, default=list)
+    """SHA-256 (first 16 hex digits) of the training recipe, the config's canonical JSON less its seed: trainings that
+    differ only in their seed are one recipe's training seeds (one leaderboard row, pooled in the tables)."""
+    recipe = {k: v for k, v in config.to_dict().items() if k != "seed"}
+    text = json.dumps(recipe, sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_overrides=None):
-    """What an evaluation is: the method, profile, tasks, checkpoint, config, code and executor settings, and the
-    environment parameters changed from the task's (a sweep's point)."""
+def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_overrides=None, early_stop=True):
+    """What an evaluation is: the method, profile, tasks, checkpoint, config, code and executor settings, the
+    protocol (how long success must hold, whether the episode ends there) and the environment parameters changed
+    from the task's (a sweep's point)."""
     meta = meta or {}
     trained = policy.task.signature() if policy.task is not None else {}
     record = {
@@ -53,11 +57,13 @@ def run_record(policy, spec, executor_config, checkpoint=None, meta=None, env_ov
         "checkpoint": str(checkpoint) if checkpoint else None,
         "checkpoint_sha256": file_sha256(checkpoint) if checkpoint else None,
         "config_hash": config_hash(policy.config),
+        "train_seed": policy.config.seed,  # the training seed: the tables pool a cell's seeds
         "code_version": code_version(),
         "obs_mode": policy.config.obs_mode,
         "executor": dataclasses.asdict(executor_config),
         "executor_version": EXECUTOR_VERSION,
         "inference_steps": sorted({head.inference_steps for head in policy.diffusion_heads()}),  # DDIM steps
+        "protocol": {"success_hold_steps": SUCCESS_HOLD_STEPS, "early_stop": bool(early_stop)},
     }
     if env_overrides:
         record["env_overrides"] = dict(env_overrides)

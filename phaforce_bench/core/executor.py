@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from phaforce_bench.lib.constants import CONTROL_FREQ, PLAN_FREQ
+from phaforce_bench.lib.constants import CONTROL_FREQ, PLAN_FREQ, SUCCESS_HOLD_STEPS
 from phaforce_bench.core.data import obs_from_history, snap_to_levels
 from phaforce_bench.core.fast import DEFAULT_LEAK, ResidualIntegrator
 from phaforce_bench.core.policy.base import Chunk
@@ -141,14 +141,18 @@ class SlowFastActor:
         return executed
 
 
-def run_episode(env, spec, policy, seed, config=None, record_images=False, max_steps=None):
+def run_episode(env, spec, policy, seed, config=None, record_images=False, max_steps=None, early_stop=True):
     """One evaluation episode of `policy` on `env`: (Episode, the executor's per-step records).
 
     `seed` fixes the env's reset and the policy's sampling noise: the torch RNG is seeded with it
     inside a fork, so an episode is reproducible and the caller's RNG state is left as it was.
+    Protocol v3: the episode ends once the task's success condition has held for SUCCESS_HOLD_STEPS (0.5 s), and
+    that hold is its success; early_stop=False runs on to the horizon and scores the state at the end (the
+    protocol before v3, for diagnostics), the hold's step recorded all the same.
     """
     actor = SlowFastActor(policy, spec, config)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        episode = rollout(env, spec, lambda: actor, seed, record_images=record_images, max_steps=max_steps)
+        episode = rollout(env, spec, lambda: actor, seed, record_images=record_images, max_steps=max_steps,
+                          success_hold=SUCCESS_HOLD_STEPS, stop_on_success=early_stop)
     return episode, actor.records

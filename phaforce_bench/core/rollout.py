@@ -21,19 +21,29 @@ class Episode:
     termination_reason: str
     geometry: dict = field(default_factory=dict)  # the episode's true task geometry
     states: np.ndarray = None  # (T, S) MuJoCo state from which obs_t was computed (robomimic "states")
+    # The step at which the task's success condition had held for `success_hold` steps (None: it never did, or
+    # the rollout did not count holds). An evaluation episode ends there (protocol v3).
+    success_step: int = None
 
     @property
     def length(self):
         return len(self.actions)
 
 
-def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
+def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None, success_hold=0, stop_on_success=False):
     """Reset `env` with `seed`, run an actor until it is done (or the horizon), return an Episode.
 
     `make_actor()` is called after the reset and returns an object with reset(obs), act(obs) -> (8,),
     `phase` (a phase name of `spec`), `done` and optionally `done_reason`: a scripted expert, a
     nominal-trajectory replay, later a policy behind the executor.
+
+    success_hold: count holds of the success condition; Episode.success_step is the step at which it has held for
+    this many consecutive steps. stop_on_success: end the episode there (termination reason "success"), and the
+    episode's success is that hold (protocol v3); otherwise success is the state at the episode's end (a scripted
+    expert's, which stops by itself; an evaluation run to the horizon with --no-early-stop).
     """
+    if stop_on_success and success_hold < 1:
+        raise ValueError(f"stop_on_success needs success_hold >= 1 (steps), got {success_hold}")
     obs = env.reset(seed=seed)
     actor = make_actor()
     actor.reset(obs)
@@ -44,7 +54,8 @@ def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
     images = {k: [] for k in cams}
     actions, evaluations, phases, states = [], [], [], []
     reason = "horizon"
-    for _ in range(max_steps or spec.horizon):
+    held, success_step = 0, None
+    for step in range(max_steps or spec.horizon):
         action = actor.act(obs)
         # The perceived object state is kept in both modes (image-mode obs do not carry it).
         obs.setdefault("object_state", env.object_state())
@@ -57,6 +68,12 @@ def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
         actions.append(action)
         obs, _, done, info = env.step(action)
         evaluations.append(info["evaluate"])
+        held = held + 1 if info["evaluate"]["success"] else 0
+        if success_hold and held == success_hold and success_step is None:
+            success_step = step
+            if stop_on_success:
+                reason = "success"
+                break
         if info["termination_reason"] not in (None, "horizon"):
             reason = info["termination_reason"]
             break
@@ -65,7 +82,10 @@ def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
             break
         if done:
             break
-    success = bool(evaluations[-1]["success"]) if evaluations else False
+    if stop_on_success:
+        success = success_step is not None
+    else:
+        success = bool(evaluations[-1]["success"]) if evaluations else False
     return Episode(
         seed=seed,
         signals={k: np.stack(v) for k, v in signals.items()},
@@ -77,6 +97,7 @@ def rollout(env, spec, make_actor, seed, record_images=True, max_steps=None):
         termination_reason=reason,
         geometry=geometry,
         states=np.stack(states),
+        success_step=success_step,
     )
 
 

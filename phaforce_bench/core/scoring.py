@@ -1,8 +1,13 @@
 """A trial's score: what one executor episode (phaforce_bench.core.rollout.Episode) counts as, by its TaskSpec.
 
     row = score_trial(spec, episode, trial=0, seed=1000)
-    # {"trial", "seed", "success", "length", "termination_reason", "phase_reached", "failure_reason",
-    #  "failure_mode", "metrics", "histograms"}: an `eval` JSONL line less its run record, in this key order
+    # {"trial", "seed", "success", "success_step", "success_at_end", "length", "termination_reason",
+    #  "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms"}: an `eval` JSONL line less its
+    #  run record, in this key order
+
+success: protocol v3's, the task's success condition held for 0.5 s (the episode ends there), or with
+--no-early-stop the state at the horizon; success_step: the step at which that hold completed (None: never);
+success_at_end: whether the condition held at the episode's last step (the count before v3).
 
 The one place a trial is scored: `phaforce-bench eval`, the runner and the diagnostics read an episode the same way.
 Everything comes from the episode's own signals and evaluate() dicts through the task's declaration: the labeller's
@@ -38,7 +43,9 @@ def score_trial(spec, episode, trial, seed, phases=None):
     if spec.episode_metrics:
         metrics = {k: float(v) for k, v in spec.episode_metrics(episode.evaluations, phases).items()}
     reached = spec.phase_names[int(np.max(phases))]
-    return {"trial": trial, "seed": seed, "success": bool(episode.success), "length": episode.length,
+    return {"trial": trial, "seed": seed, "success": bool(episode.success), "success_step": episode.success_step,
+            "success_at_end": bool(episode.evaluations[-1]["success"]) if episode.evaluations else False,
+            "length": episode.length,
             "termination_reason": episode.termination_reason, "phase_reached": reached,
             "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
             "failure_mode": (spec.failure_mode(episode.evaluations, phases)

@@ -101,7 +101,8 @@ class NominalTeacherPolicy(Policy):
 def _replay(env, spec, actions, schedule, seed, teacher, leak=DEFAULT_LEAK, contact_prob_fn=contact_prob_from_wrench):
     config = ExecutorConfig(latency_steps=0, leak=leak)
     policy = NominalTeacherPolicy(spec, actions, schedule, config.replan_every, teacher, contact_prob_fn)
-    episode, records = run_episode(env, spec, policy, seed, config, max_steps=len(actions))
+    # the demonstration's actions, all of them: a replay is compared with the expert's own episode, not scored
+    episode, records = run_episode(env, spec, policy, seed, config, max_steps=len(actions), early_stop=False)
     n = episode.length
     return TeacherReplay(
         episode=episode,

@@ -7,6 +7,10 @@ they live in the library layer rather than in either plug-in.
 CONTROL_FREQ = 24  # f_c, Hz: actions, wrench samples, the Fast corrector
 PLAN_FREQ = 6  # f_s, Hz: the Slow planner
 CONTROL_DT = 1.0 / CONTROL_FREQ  # s, one control period
+# Evaluation protocol v3: a trial succeeds when the task's success condition has held for SUCCESS_HOLD_S, and the
+# episode ends there (robomimic's terminate_on_success, LIBERO's done at _check_success, robosuite's Wipe).
+SUCCESS_HOLD_S = 0.5
+SUCCESS_HOLD_STEPS = round(SUCCESS_HOLD_S * CONTROL_FREQ)  # 12 control steps at f_c
 ACTION_DIM = 8  # env action a_t: position (3) + quaternion xyzw (4) + gripper width (1)
 POLICY_ACTION_DIM = 10  # policy action space: position (3) + rot6d (6) + gripper width (1)
 GRIPPER_WIDTH_RANGE = (0.0, 0.10)  # m, finger opening of the Grav-like gripper

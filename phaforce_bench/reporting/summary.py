@@ -8,6 +8,10 @@
     task, trials, successes, success_rate, wilson95 [lo, hi]   the success rate and its 95 % Wilson interval
     metrics                    {name: mean over the trials (NaN-skipping)} of the task's episode metrics
     failures_by_phase_reached  {phase: failed trials whose furthest phase it was}, phases with none left out
+    per_seed                   (cells pooled over training seeds only: tables.load_summaries, pool_train_seeds)
+                               [{train_seed, successes, trials}], the counts above summed, the metrics averaged
+    successes_at_end           trials whose success condition held at their last step (with --no-early-stop: the
+                               count before protocol v3; with the early stop, the successes)
     histograms                 {name: {"edges", "counts"}}: the trials' per-step histograms summed (tasks with any)
     failure_modes              {mode: failed trials of that mode} (tasks that classify their failures)
 
@@ -53,6 +57,8 @@ def summarise(rows, spec):
     summary = {"task": spec.name, "trials": trials, "successes": k, "success_rate": k / trials, "wilson95": [lo, hi],
                "metrics": {m: float(np.nanmean([r["metrics"][m] for r in rows])) for m in rows[0]["metrics"]},
                "failures_by_phase_reached": {p: n for p, n in failed_in.items() if n}}
+    if all("success_at_end" in r for r in rows):  # the count before protocol v3: the state at the episode's end
+        summary["successes_at_end"] = sum(bool(r["success_at_end"]) for r in rows)
     if spec.histograms:  # the trials' per-step distributions, summed (e.g. F_n while wiping)
         summary["histograms"] = {name: {"edges": list(edges), "counts": np.sum(
             [r["histograms"][name] for r in rows], axis=0).astype(int).tolist()} for name, edges in spec.histograms.items()}
@@ -142,20 +148,81 @@ def read_summary(path):
     return record[RUN], record[RESULTS]
 
 
+def train_seed(run):
+    """The training seed of a run record's policy (its config's seed); None in records made before it was kept."""
+    return run.get("train_seed")
+
+
+def _sum_counts(dicts):
+    out = {}
+    for d in dicts:
+        for k, v in d.items():
+            out[k] = out.get(k, 0) + v
+    return out
+
+
+def pool_train_seeds(per_seed):
+    """The results of one (method, task) cell evaluated once per training seed, {train_seed: results}, as one results
+    dict: trials, successes and the per-trial counts (failures by phase, failure modes, histograms, successes at
+    the end) summed, each metric the mean over the seeds, and "per_seed": [{"train_seed", "successes", "trials"}]
+    in seed order. One seed: its results unchanged (no "per_seed")."""
+    if len(per_seed) == 1:
+        return next(iter(per_seed.values()))
+    seeds = sorted(per_seed, key=lambda s: (s is None, s))
+    rows = [per_seed[s] for s in seeds]
+    trials, successes = sum(r["trials"] for r in rows), sum(r["successes"] for r in rows)
+    names = sorted({m for r in rows for m in r.get("metrics", {})})
+    pooled = {"task": rows[0].get("task"), "trials": trials, "successes": successes, "success_rate": successes / trials,
+              "wilson95": list(wilson_interval(successes, trials)),
+              "metrics": {m: float(np.nanmean([r["metrics"].get(m, np.nan) for r in rows])) for m in names},
+              "failures_by_phase_reached": _sum_counts(r.get("failures_by_phase_reached", {}) for r in rows),
+              "per_seed": [{"train_seed": s, "successes": r["successes"], "trials": r["trials"]}
+                           for s, r in zip(seeds, rows)]}
+    for key in ("failure_modes",):
+        if all(key in r for r in rows):
+            pooled[key] = _sum_counts(r[key] for r in rows)
+    if all("successes_at_end" in r for r in rows):
+        pooled["successes_at_end"] = sum(r["successes_at_end"] for r in rows)
+    if all("histograms" in r for r in rows):
+        pooled["histograms"] = {name: {"edges": h["edges"], "counts": np.sum(
+            [r["histograms"][name]["counts"] for r in rows], axis=0).astype(int).tolist()}
+            for name, h in rows[0]["histograms"].items()}
+    return pooled
+
+
+def seed_rates(results):
+    """The success rate (%) of each training seed of a results dict (one entry for a single training run)."""
+    per = results.get("per_seed") or [results]
+    return [100 * r["successes"] / r["trials"] for r in per]
+
+
+def recorded_protocol(run):
+    """How a run record's trials ended and were counted, in words: protocol v3's early stop at held success, or the
+    state at the horizon (records before v3 carry no protocol; --no-early-stop)."""
+    protocol = run.get("protocol") or {}
+    if not protocol.get("early_stop"):
+        return "the state at the horizon"
+    return f"success held {protocol['success_hold_steps']} steps, ending the episode"
+
+
 def check_versions(records):
-    """The same version of each task and of the executor across `records` [(path, run, results)]
-    (executor_version 1: records before it existed), else RecordError naming the two files that differ."""
-    for key, label in (("task_version", "task"), ("executor_version", "executor")):
+    """The same version of each task and of the executor, and the same protocol, across `records` [(path, run,
+    results)] (executor_version 1: records before it existed), else RecordError naming the two files that differ."""
+    for key, label in (("task_version", "task"), ("executor_version", "executor"), ("protocol", "protocol")):
         seen = {}
         for path, run, _ in records:
-            what = run["task"] if key == "task_version" else "executor"
-            version = recorded_version(run, key)
+            what = run["task"] if key == "task_version" else label
+            version = recorded_protocol(run) if key == "protocol" else recorded_version(run, key)
             first = seen.setdefault(what, (version, path))
             if first[0] != version:
+                if key == "protocol":
+                    raise RecordError(f"cannot merge: the trials counted {first[0]} in {first[1]} and {version} in "
+                                      f"{path}; results of different protocols do not compare")
                 raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
                                   f"{version} in {path}; results of different versions do not compare")
 
 
 def success_percent(results):
-    """The results' success rate in % of the trials."""
-    return 100 * results["successes"] / results["trials"]
+    """The results' success rate in % of the trials: over several training seeds, the mean of theirs."""
+    rates = seed_rates(results)
+    return sum(rates) / len(rates)

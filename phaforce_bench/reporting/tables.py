@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from phaforce_bench.reporting import paper_results
-from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_versions, read_summary, read_trials,
-                                              trials_path)
+from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_versions, pool_train_seeds,
+                                              read_summary, read_trials, seed_rates, train_seed, trials_path)
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
@@ -48,26 +48,30 @@ class Table:
 
 
 def load_summaries(paths):
-    """{(method, profile): {task: results}} of `eval` summary files; a second evaluation of one (method, profile,
-    task), a summary without a run record, or records of different task or executor versions (check_versions) is an
-    error naming the file."""
-    out, records = {}, []
+    """{(method, profile): {task: results}} of `eval` summary files, a cell evaluated once per training seed pooled
+    into one results dict (summary.pool_train_seeds: "per_seed"); a second evaluation of one (method, profile, task,
+    training seed), a summary without a run record, or records of different task or executor versions or protocols
+    (check_versions) is an error naming the file."""
+    cells, records = {}, []
     for path in sorted(Path(p) for p in paths):
         run, results = read_summary(path)
         records.append((path, run, results))
-        key = (run["method"], run.get("profile") or "?")
-        if run["task"] in out.setdefault(key, {}):
-            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}")
-        out[key][run["task"]] = results
+        key, seed = (run["method"], run.get("profile") or "?"), train_seed(run)
+        per_seed = cells.setdefault(key, {}).setdefault(run["task"], {})
+        if seed in per_seed:
+            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}) on {run['task']}"
+                              + (f" with training seed {seed}" if seed is not None else ""))
+        per_seed[seed] = results
     check_versions(records)
-    return out
+    return {key: {task: pool_train_seeds(per_seed) for task, per_seed in by_task.items()}
+            for key, by_task in cells.items()}
 
 
 def load_outcomes(paths):
-    """{(method, profile): {task: {seed: success}}} from the per-trial JSONL beside each summary file (<name>.jsonl
-    next to <name>.summary.json): what a paired comparison needs. A summary copied without its trials has no
-    pairs ("-" in the paired table); trials that cannot be read, or a line that is not a trial (summary.trial_row), are
-    an error naming the file and the line."""
+    """{(method, profile): {task: {train_seed: {seed: success}}}} from the per-trial JSONL beside each summary file
+    (<name>.jsonl next to <name>.summary.json): what a paired comparison needs (train_seed None in records made
+    before it was kept). A summary copied without its trials has no pairs ("-" in the paired table); trials that
+    cannot be read, or a line that is not a trial (summary.trial_row), are an error naming the file and the line."""
     out = {}
     for path in sorted(Path(p) for p in paths):
         trials = trials_path(path)
@@ -77,7 +81,7 @@ def load_outcomes(paths):
         if not rows:
             continue
         run = rows[0]["run"]
-        out.setdefault((run["method"], run.get("profile") or "?"), {})[run["task"]] = \
+        out.setdefault((run["method"], run.get("profile") or "?"), {}).setdefault(run["task"], {})[train_seed(run)] = \
             {r["seed"]: bool(r["success"]) for r in rows}
     return out
 
@@ -129,20 +133,51 @@ def table_rows(methods, table):
 
 
 def _sr(results):
-    """(display cell, LaTeX cell, CSV values) of a results dict's success rate."""
+    """(display cell, LaTeX cell, CSV values) of a results dict's success rate: one training run's with its 95 %
+    Wilson interval over the trials; several training seeds' mean with their range (min-max)."""
     k, n = results["successes"], results["trials"]
+    rates = seed_rates(results)
+    if len(rates) > 1:
+        mean, lo, hi = sum(rates) / len(rates), min(rates), max(rates)
+        return (f"{mean:.0f} ({lo:.0f}-{hi:.0f})", f"{mean:.0f}",
+                {"sr": mean, "sr_lo": None, "sr_hi": None, "successes": k, "trials": n, "seeds": len(rates),
+                 "sr_min": lo, "sr_max": hi})
     lo, hi = wilson_interval(k, n)
     return (f"{100 * k / n:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]", f"{100 * k / n:.0f}",
-            {"sr": 100 * k / n, "sr_lo": 100 * lo, "sr_hi": 100 * hi, "successes": k, "trials": n})
+            {"sr": 100 * k / n, "sr_lo": 100 * lo, "sr_hi": 100 * hi, "successes": k, "trials": n, "seeds": 1,
+             "sr_min": 100 * k / n, "sr_max": 100 * k / n})
 
 
-RATE_KEYS = ("sr", "sr_lo", "sr_hi", "successes", "trials")
+RATE_KEYS = ("sr", "sr_lo", "sr_hi", "successes", "trials", "seeds", "sr_min", "sr_max")
+SEEDS_NOTE = ("; a cell of several training seeds: their mean (min-max), and the row's seed count by the method")
 
 
-def _rate_cells(method, by_task, tasks, values):
-    """The method's label and its success-rate cell on each of `tasks` ("-" where not evaluated), in Markdown and
-    LaTeX; fills values[f"{task}_{key}"]. Returns (markdown cells, LaTeX cells, the rates present)."""
-    row, latex, rates = [method_label(method)], [method_label(method)], []
+def _seed_counts(by_task, tasks):
+    return sorted({len(seed_rates(by_task[t])) for t in tasks if t in by_task})
+
+
+def row_label(method, by_task, tasks, seeded):
+    """The method's label, with its training-seed count where the table has cells of several (`seeded`):
+    "PhaForce (3 seeds)", "RDP (1 seed)"."""
+    label = method_label(method)
+    counts = _seed_counts(by_task, tasks)
+    if not seeded or not counts:
+        return label
+    n = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    return f"{label} ({n} seed{'' if n == '1' else 's'})"
+
+
+def has_seeds(by_method, tasks):
+    """Whether any cell of `tasks` pools several training seeds."""
+    return any(len(seed_rates(r[t])) > 1 for r in by_method.values() for t in tasks if t in r)
+
+
+def _rate_cells(method, by_task, tasks, values, seeded=False):
+    """The method's label (with its seed count if `seeded`) and its success-rate cell on each of `tasks` ("-" where
+    not evaluated), in Markdown and LaTeX; fills values[f"{task}_{key}"]. Returns (markdown cells, LaTeX cells, the
+    rates present)."""
+    label = row_label(method, by_task, tasks, seeded)
+    row, latex, rates = [label], [label], []
     for t in tasks:
         cell = tex = MISSING
         if t in by_task:
@@ -168,14 +203,17 @@ def main_table(summaries, profile=None, methods=None, name="main", what="Success
     on every task they were evaluated on (table "variants")."""
     by_method = _by_method(summaries, profile)
     methods = table_rows(by_method, "main") if methods is None else list(methods)
-    counts = sorted({r["trials"] for m in methods for r in by_method.get(m, {}).values()})
+    counts = sorted({p["trials"] for m in methods for r in by_method.get(m, {}).values()
+                     for p in (r.get("per_seed") or [r])})
     trials = f"{counts[0]} trials each" if len(counts) == 1 else "trials per cell as recorded"
-    table = Table(name, f"{what}, {trials}; [95 % Wilson interval].",
+    seeded = has_seeds({m: by_method.get(m, {}) for m in methods}, TASKS)
+    table = Table(name, f"{what}, {trials}; [95 % Wilson interval]"
+                  f"{SEEDS_NOTE if seeded else '; each cell one training run (1 seed)'}.",
                   ["Method"] + [TASK_LABELS[t] for t in TASKS] + ["Avg"],
                   csv_columns=["method"] + [f"{t}_{k}" for t in TASKS for k in RATE_KEYS] + ["avg_sr"])
     for method in methods:
         values = {"method": method}
-        row, latex, rates = _rate_cells(method, by_method.get(method, {}), TASKS, values)
+        row, latex, rates = _rate_cells(method, by_method.get(method, {}), TASKS, values, seeded)
         avg = sum(rates) / len(rates) if len(rates) == len(TASKS) else None
         values["avg_sr"] = avg
         cell = f"{avg:.0f}" if avg is not None else MISSING
@@ -198,10 +236,12 @@ def wiping_table(summaries, task, profile=None, methods=None):
     under-pressure ratios (score and under-pressure "-" where SR = 0, as the paper prints them)."""
     by_method = _by_method(summaries, profile)
     methods = table_rows(by_method, "wiping") if methods is None else list(methods)
+    seeded = has_seeds({m: by_method.get(m, {}) for m in methods}, (task,))
     table = Table(f"wiping_{task}", f"{TASK_LABELS.get(task, task)}: success rate (%), wiping score, mean normal force "
-                  f"F_n (N) and the share of wiping steps above 25 N (over) and below 2.5 N (under).",
+                  f"F_n (N) and the share of wiping steps above 25 N (over) and below 2.5 N (under)"
+                  f"{'; several training seeds: the SR their mean (min-max), the others the mean over them' if seeded else ''}.",
                   ["Method", "SR", "Score", "F_n (N)", "Over", "Under"],
-                  csv_columns=["method", "sr", "sr_lo", "sr_hi", "successes", "trials", "wiping_score",
+                  csv_columns=["method", *RATE_KEYS, "wiping_score",
                                "mean_normal_force", "over_pressure_pct", "under_pressure_pct"])
     for method in methods:
         results = by_method.get(method, {}).get(task)
@@ -213,10 +253,11 @@ def wiping_table(summaries, task, profile=None, methods=None):
         over, under = 100 * m["over_pressure_ratio"], 100 * m["under_pressure_ratio"]
         force_c, over_c, under_c, score_c = _wiping_cells(values["sr"], m["wiping_score"], m["mean_normal_force"],
                                                           over, under)
-        table.add([method_label(method), cell, score_c, force_c, over_c, under_c],
+        label = row_label(method, {task: results}, (task,), seeded)
+        table.add([label, cell, score_c, force_c, over_c, under_c],
                   {"method": method, **values, "wiping_score": m["wiping_score"],
                    "mean_normal_force": m["mean_normal_force"], "over_pressure_pct": over, "under_pressure_pct": under},
-                  [method_label(method), tex, score_c, force_c, over_c, under_c])
+                  [label, tex, score_c, force_c, over_c, under_c])
     return table
 
 
@@ -227,9 +268,10 @@ def ablation_table(summaries, profile=None):
                   ["Method", "USB SR", "Wipe-OOD SR", "Wiping score"],
                   csv_columns=["method"] + [f"{t}_{k}" for t in ("usb", "wipe-ood") for k in RATE_KEYS]
                   + ["wipe-ood_wiping_score"])
+    seeded = has_seeds({m: by_method.get(m, {}) for m in table_rows(by_method, "ablation")}, ("usb", "wipe-ood"))
     for method in table_rows(by_method, "ablation"):
         by_task, values = by_method.get(method, {}), {"method": method}
-        row, latex, _ = _rate_cells(method, by_task, ("usb", "wipe-ood"), values)
+        row, latex, _ = _rate_cells(method, by_task, ("usb", "wipe-ood"), values, seeded)
         ood = by_task.get("wipe-ood")
         score = ood["metrics"]["wiping_score"] if ood and ood["successes"] else None
         values["wipe-ood_wiping_score"] = score
@@ -272,13 +314,14 @@ def failure_mode_table(summaries, tasks=("charger", "usb"), profile=None):
 
 
 def seated_table(summaries, tasks=("charger", "usb"), profile=None):
-    """Plug-in trials seated at the end of the episode (the task's success, the tables' SR) and at any step
-    (`success_once`: what a stop-at-success evaluation such as robomimic's would count); the difference is the
-    trials seated and then lost (pushed back out, pulled out in a slip). "-" where a record predates the metric."""
+    """Plug-in trials counted as successes (protocol v3: seated and held for 0.5 s, which ends the trial; records made
+    before v3 or with --no-early-stop: seated at the end of the episode) and seated at any step (`success_once`); the
+    difference is the trials seated but not held (a touch of full depth, pushed back out, pulled out in a slip).
+    "-" where a record predates the metric."""
     by_method = _by_method(summaries, profile)
     tasks = [t for t in tasks if any("success_once" in r.get(t, {}).get("metrics", {}) for r in by_method.values())]
-    table = Table("seated", "Plug-in: trials seated at the end (the success rate's count) and at any step of the "
-                  "episode; the difference was seated, then lost.",
+    table = Table("seated", "Plug-in: trials seated and held for 0.5 s (the success rate's count) and seated at any "
+                  "step; the difference was seated, but not held.",
                   ["Method"] + [f"{TASK_LABELS.get(t, t)}: {c}" for t in tasks for c in ("end", "any step", "lost")],
                   csv_columns=["method"] + [f"{t}_{c}" for t in tasks for c in ("end", "any_step", "lost", "trials")])
     for method in all_rows(by_method):
@@ -298,23 +341,36 @@ def seated_table(summaries, tasks=("charger", "usb"), profile=None):
 
 
 def paired_counts(a, b, names):
-    """(trials only A solved, trials only B solved) of two {seed: success} evaluations on the same seeds; `names`
-    (e.g. "phaforce and dp on usb") says which in the error for evaluations on different seeds."""
-    if sorted(a) != sorted(b):
-        raise RecordError(f"{names} were evaluated on different seeds ({len(a)} and {len(b)} trials): not a paired "
-                          f"comparison")
-    return sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a)
+    """(trials only A solved, trials only B solved) of two evaluations {train_seed: {seed: success}} on the same trial
+    seeds, pooled over the pairs of training seeds: A's k-th training (by seed) with B's k-th, for k up to the fewer
+    of the two (each training enters one pair, so the pairs are independent trainings). `names` (e.g. "phaforce and
+    dp on usb") says which in the error for evaluations on different trial seeds."""
+    only_a = only_b = 0
+    for sa, sb in zip(sorted(a, key=_seed_order), sorted(b, key=_seed_order)):
+        x, y = a[sa], b[sb]
+        if sorted(x) != sorted(y):
+            raise RecordError(f"{names} were evaluated on different seeds ({len(x)} and {len(y)} trials): not a "
+                              f"paired comparison")
+        only_a += sum(x[s] and not y[s] for s in x)
+        only_b += sum(y[s] and not x[s] for s in x)
+    return only_a, only_b
+
+
+def _seed_order(seed):
+    return (seed is None, seed)
 
 
 def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
     """`reference` against every other method on the seeds both were evaluated on, per task: the trials only the
     reference solved : only the other solved, and McNemar's exact two-sided p (phaforce_bench.lib.stats.mcnemar_exact).
-    20 trials tell few differences apart; this says which. "-" where either lacks the task; a pair evaluated on
-    different seeds is an error (not a paired comparison)."""
+    With several training seeds the discordant trials of the seed pairs (paired_counts: the k-th training of each)
+    are pooled into one test. 20 trials tell few differences apart; this says which. "-" where either lacks the
+    task; a pair evaluated on different seeds is an error (not a paired comparison)."""
     by_method = _by_method(outcomes, profile)
     ref = by_method.get(reference, {})
     table = Table(f"paired_{reference}", f"{method_label(reference)} against each method on the same seeds: trials only "
-                  f"{method_label(reference)} solved : only the other solved, and McNemar's exact p (two-sided).",
+                  f"{method_label(reference)} solved : only the other solved, and McNemar's exact p (two-sided); over "
+                  f"several training seeds, pooled over the pairs of the k-th trainings.",
                   ["Method"] + [TASK_LABELS.get(t, t) for t in tasks],
                   csv_columns=["method"] + [f"{t}_{k}" for t in tasks for k in ("only_reference", "only_method", "p")])
     for method in all_rows(by_method):

@@ -28,6 +28,9 @@ DRAWER = TaskSpec(
     metrics=DRAWER_METRICS,
     episode_metrics=drawer_metrics,
     gym_id="DrawerOpening-v0",
+    # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
+    # headroom). Versions 1 and 2 scored the state at the horizon.
+    version="3",
     description="grasp a drawer's bar handle, break its detent, pull it 15 cm open without binding",
     validity_checks=(ValidityCheck(STIFF_PULL_LABEL, run="robosuite_tasks.drawer.validity:stiff_pull"),),
 )

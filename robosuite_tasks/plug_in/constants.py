@@ -7,7 +7,10 @@ import numpy as np
 
 # Paper Table I; the phase label is an index into this tuple (the declaration in spec.py lists the same).
 PHASES = ("approach", "search", "recovery", "insert", "done")
-HORIZON = 720  # control steps (30 s): a search out to the full spiral radius plus a retry fits
+# control steps (30 s): a search out to the full spiral radius plus a retry fits; the headroom rule of protocol v3
+# (>= 2x the expert's median demonstration and >= 1.3x its longest; `phaforce-bench diag horizons`,
+# results/horizons.json) asks no more on charger or usb.
+HORIZON = 720
 
 # ---------------------------------------------------------------- plug
 # Plug, in its own frame = the TCP frame when held nominally (z along the tool axis, pointing down;

@@ -43,6 +43,9 @@ CHARGER = TaskSpec(
     failure_modes=PLUG_IN_FAILURE_MODES,
     failure_mode=plug_in_failure_mode,
     gym_id="ChargerPlugIn-v0",
+    # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
+    # headroom). Versions 1 and 2 scored the state at the horizon.
+    version="3",
     description="Charger plug-in: 12 x 6 mm pin, 0.5 mm clearance, socket pose randomised; seated and within 3 deg",
     validity_checks=(ValidityCheck(BLIND_INSERTION_LABEL, run="robosuite_tasks.plug_in.validity:blind_insertion"),),
 )

@@ -4,7 +4,10 @@ import numpy as np
 
 # Paper Sec. IV-B (iv)/(v); the phase label is an index into this tuple (the declaration lists the same).
 PHASES = ("pick", "approach", "wiping", "done")
-HORIZON = 720  # control steps (30 s)
+# control steps: 42 s at 24 Hz, the headroom rule's (protocol v3: >= 2x the expert's median demonstration, 502
+# steps, and >= 1.3x its longest, 532; `phaforce-bench diag horizons`, results/horizons.json). 30 s before v3, which
+# the slowest expert nearly filled. robosuite's own Wipe gives 50 s.
+HORIZON = 1008
 
 # ---------------------------------------------------------------- sponge
 SPONGE_HALF_SIZE = (0.04, 0.025, 0.015)  # 8 x 5 x 3 cm; its 5 cm side lies along the fingers' closing axis

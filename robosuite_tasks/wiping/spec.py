@@ -36,8 +36,9 @@ WIPE_ID = TaskSpec(
     histograms=WIPING_HISTOGRAMS,
     episode_series=wiping_series,
     gym_id="Wiping-v0",
-    # 2: the state observation gained erased_fraction and lost the board's height (issue 9).
-    version="2",
+    # 2: the state observation gained erased_fraction and lost the board's height (issue 9). 3: evaluation protocol
+    # v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with headroom).
+    version="3",
     description="pick a sponge and wipe a marked board region at a regulated normal force",
 )
 

@@ -65,12 +65,15 @@ def add_env_argument(p):
 
 
 def add_probe_arguments(p, seeds="1000,1001", checkpoint_help="the policy checkpoint (policy.pt)"):
-    """--checkpoint, --task, --seeds (default `seeds`), --env, --out."""
+    """--checkpoint, --task, --seeds (default `seeds`), --env, --no-early-stop, --out."""
     p.add_argument("--checkpoint", required=True, metavar="PATH", help=checkpoint_help)
     p.add_argument("--task", required=True, help="the task to roll out on (phaforce-bench tasks lists them)")
     p.add_argument("--seeds", type=seed_list, default=seed_list(seeds), metavar="SEEDS",
                    help=f"episode seeds: a range 1000-1019, a list 1000,1002 or both (default {seeds})")
     add_env_argument(p)
+    p.add_argument("--no-early-stop", dest="early_stop", action="store_false",
+                   help="run each episode to the horizon (what a policy does after success; the protocol before "
+                        "v3) instead of ending it once success has held for 0.5 s")
     add_out_argument(p)
 
 
@@ -131,10 +134,11 @@ def write_rows(args, rows, **extra):
 class Probe:
     """One policy on one task: episodes over seeds through the executor, with per-step hooks.
 
-    checkpoint: a policy.pt; task: a registered task name; env: environment parameters on top of the task's.
+    checkpoint: a policy.pt; task: a registered task name; env: environment parameters on top of the task's;
+    early_stop: end an episode once success has held for 0.5 s (protocol v3), else run it to the horizon.
     """
 
-    def __init__(self, checkpoint, task, env=None):
+    def __init__(self, checkpoint, task, env=None, early_stop=True):
         from phaforce_bench.core.policy import load_policy
         from phaforce_bench.core.registry import get_task
 
@@ -144,6 +148,7 @@ class Probe:
         self.steps = []  # what the on_correct hooks returned, one entry per Fast-rate call of this episode
         self._hook = None
         self._env, self._env_key = None, None
+        self.early_stop = early_stop
 
     def on_correct(self, record):
         """Call record(obs, slow_action, chunk_index, chunk) before each policy.correct; keep its return in steps."""
@@ -172,7 +177,7 @@ class Probe:
 
         env = self.env(**params)
         self.steps = []
-        return run_episode(env, self.spec, self.policy, seed=seed)
+        return run_episode(env, self.spec, self.policy, seed=seed, early_stop=self.early_stop)
 
     def close(self):
         if self._env is not None:
@@ -184,4 +189,4 @@ def probe_from_args(args, *swept):
     """A Probe of --checkpoint on --task with --env (refusing the `swept` parameters in it), after checking that
     --out can be written."""
     check_out(args)
-    return Probe(args.checkpoint, args.task, env_overrides(args, *swept))
+    return Probe(args.checkpoint, args.task, env_overrides(args, *swept), getattr(args, "early_stop", True))

@@ -3,7 +3,8 @@
 Prints, per seed, the first step seated (the task's success test true; -1: never), whether it is seated at the
 horizon, and F_z over the steps after the first seating (median and minimum: pressing reads negative), against the
 demonstrations' own figures (the expert stops 12-20 steps after seating; its F_z there is never below -9 N on
-charger). A stop-at-success evaluation would count every seated trial; the task's success counts the end state.
+charger). It looks past the seating, so its episodes run to the horizon (the protocol before v3; the evaluation's
+own episodes end once the seating has held for 0.5 s).
 
     phaforce-bench diag trace-seated --checkpoint runs/dp_charger/policy.pt --task charger --seeds 1000-1002
 """
@@ -15,6 +16,7 @@ from phaforce_bench.app.diag.probe import add_probe_arguments, probe_from_args, 
 
 def add_arguments(p):
     add_probe_arguments(p, seeds="1000-1002")
+    p.set_defaults(early_stop=False)  # what happens after the seating is the question
 
 
 def seated_row(seed, ep):
