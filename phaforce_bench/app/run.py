@@ -19,6 +19,10 @@ def add_arguments(p):
     p.add_argument("--methods", nargs="+", help="only these methods (ablation variants run on their own tasks)")
     p.add_argument("--trials", type=COUNT, help="evaluation trials per method and task (default: the profile's)")
     p.add_argument("--workers", type=COUNT, help="jobs at a time, one thread each (default: the profile's)")
+    p.add_argument("--train-seeds", type=COUNT, metavar="N",
+                   help="train every method N times (training seeds 0 .. N-1, the data and trial seeds shared) and "
+                        "evaluate each; the tables show each cell's mean and range over the seeds (default: the "
+                        "profile's: cpu 3 for DP and PhaForce, 1 otherwise)")
     p.add_argument("--out", help="results folder (default results/<profile>)")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
@@ -40,7 +44,7 @@ def main(args):
 
     from phaforce_bench.app.options import warn_above_cores
 
-    profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers)
+    profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers, args.train_seeds)
     warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
     out = Path(args.out or f"results/{profile.name}")
     jobs = plan_jobs(profile, out)

@@ -98,7 +98,7 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
 
 # ---------------------------------------------------------------- `phaforce-bench train`
 def add_arguments(p):
-    from phaforce_bench.app.options import COUNT, add_import_option, config_override
+    from phaforce_bench.app.options import COUNT, SEED, add_import_option, config_override
 
     p.add_argument("--method", required=True, help="a registered method (phaforce-bench methods lists them)")
     p.add_argument("--task", required=True)
@@ -107,6 +107,9 @@ def add_arguments(p):
     p.add_argument("--out", required=True, help="run folder (policy.pt, train_state.pt, log.csv)")
     p.add_argument("--steps", type=COUNT, help="override the profile's training steps")
     p.add_argument("--obs", choices=("state", "image"), help="override the profile's observation mode")
+    p.add_argument("--seed", type=SEED, help="the training seed (the config's seed: the demonstrations' 90/10 split, "
+                                             "the initial weights, the batch order, the noise; default the "
+                                             "profile's, 0); `run --train-seeds N` trains seeds 0 .. N-1")
     p.add_argument("--set", action="append", default=[], type=config_override, metavar="KEY=VALUE",
                    help="override one config field on top of the profile (VALUE as JSON, else a string), "
                         "e.g. --set gripper_obs=none --set train_steps=3000")
@@ -126,7 +129,8 @@ def main(args):
 
     check_writable(Path(args.out) / "policy.pt", "--out")
     run_imports(args)
-    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs)) if v is not None}
+    overrides = {k: v for k, v in (("train_steps", args.steps), ("obs_mode", args.obs), ("seed", args.seed))
+                 if v is not None}
     overrides.update(dict(args.set))
     resume = args.resume or (args.resume_if_present and (Path(args.out) / "train_state.pt").exists())
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,

@@ -1,13 +1,15 @@
 """`phaforce-bench leaderboard results/*/`: results folders merged into one ranked table.
 
-One row per method and config (method, profile, config hash), ranked by the average success rate over the tasks
-it was evaluated on, ties broken by the mean wiping score; each row names its profile, config hash and code
+One row per method and training recipe (method, profile, config hash: the config less its seed), ranked by the
+average success rate over the tasks it was evaluated on (a task evaluated for several training seeds counts their
+mean; the row shows how many seeds), ties broken by the mean wiping score; each row names its profile, config hash and code
 version(s). Runs are merged only where they measure the same thing: a task's version (TaskSpec.version) and the
 executor's version must agree across every record, or the merge is refused with the folders that differ.
 A method registered from outside the package (an entry point or register_method) is a row like any other.
 """
 
-from phaforce_bench.reporting.summary import RecordError, check_versions, read_summary, success_percent
+from phaforce_bench.reporting.summary import (RecordError, check_versions, pool_train_seeds, read_summary, seed_rates,
+                                              success_percent, train_seed)
 from phaforce_bench.reporting.tables import MISSING, TASKS, Table, method_label, summary_files
 
 WIPING_TASKS = ("wipe-id", "wipe-ood")
@@ -29,13 +31,16 @@ def leaderboard(folders):
     for path, run, results in records:
         key = (run["method"], run.get("profile") or "?", run.get("config_hash") or "?")
         row = rows.setdefault(key, {"tasks": {}, "code": set(), "folders": set()})
-        if run["task"] in row["tasks"]:
-            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}, config {key[2]}) on {run['task']}")
-        row["tasks"][run["task"]] = results
+        per_seed = row["tasks"].setdefault(run["task"], {})
+        if train_seed(run) in per_seed:
+            raise RecordError(f"{path}: a second evaluation of {key[0]} ({key[1]}, config {key[2]}) on {run['task']}"
+                              + (f" with training seed {train_seed(run)}" if train_seed(run) is not None else ""))
+        per_seed[train_seed(run)] = results
         row["code"].add(run.get("code_version") or "?")
         row["folders"].add(str(path.parent))
     ranked = []
     for (method, profile, config), row in rows.items():
+        row["tasks"] = {t: pool_train_seeds(per_seed) for t, per_seed in row["tasks"].items()}
         rates = [success_percent(r) for r in row["tasks"].values()]
         scores = [row["tasks"][t]["metrics"].get("wiping_score") for t in WIPING_TASKS if t in row["tasks"]]
         scores = [s for s in scores if s is not None]
@@ -47,18 +52,21 @@ def leaderboard(folders):
     present = {t for row in rows.values() for t in row["tasks"]}
     tasks = [t for t in TASKS if t in present] + sorted(present - set(TASKS))  # the paper's, then anyone's own
     table = Table("leaderboard", "Methods ranked by the number of tasks evaluated, then the average success rate over "
-                  "them (ties: mean wiping score); SR in % of the trials.",
-                  ["#", "Method", "Profile", "Config", "Code", "Tasks"] + tasks + ["Avg SR", "Wiping score"],
-                  csv_columns=["rank", "method", "profile", "config_hash", "code_versions", "tasks"]
+                  "them (ties: mean wiping score); SR in % of the trials, the mean over the training seeds where a "
+                  "task has several.",
+                  ["#", "Method", "Profile", "Config", "Code", "Seeds", "Tasks"] + tasks + ["Avg SR", "Wiping score"],
+                  csv_columns=["rank", "method", "profile", "config_hash", "code_versions", "seeds", "tasks"]
                   + [f"{t}_sr" for t in tasks] + ["avg_sr", "wiping_score"])
     for rank, (avg, score, method, profile, config, row) in enumerate(ranked, 1):
         srs = {t: success_percent(r) for t, r in row["tasks"].items()}
         code = ", ".join(sorted(row["code"]))
         has_score = score != float("-inf")
-        table.add([str(rank), method_label(method), profile, config, code, str(len(srs))]
+        counts = sorted({len(seed_rates(r)) for r in row["tasks"].values()})
+        seeds = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+        table.add([str(rank), method_label(method), profile, config, code, seeds, str(len(srs))]
                   + [f"{srs[t]:.0f}" if t in srs else MISSING for t in tasks]
                   + [f"{avg:.1f}", f"{score:.2f}" if has_score else MISSING],
                   {"rank": rank, "method": method, "profile": profile, "config_hash": config, "code_versions": code,
-                   "tasks": len(srs), **{f"{t}_sr": srs.get(t) for t in tasks}, "avg_sr": avg,
+                   "seeds": seeds, "tasks": len(srs), **{f"{t}_sr": srs.get(t) for t in tasks}, "avg_sr": avg,
                    "wiping_score": score if has_score else None})
     return table

@@ -62,7 +62,8 @@ def method_outcomes(results, method, task):
         return None
     # load_outcomes reads the trials beside a summary path (and is keyed by the run record, not the file name)
     by_run = load_outcomes([trials.with_name(f"eval_{name}_{task}.summary.json")])
-    return next((by_task for by_method in by_run.values() for by_task in by_method.values()), None)
+    return next((outcomes for by_method in by_run.values() for by_seed in by_method.values()
+                 for outcomes in by_seed.values()), None)
 
 
 def paired_markdown(results, a, b, tasks=DEFAULT_TASKS):
@@ -74,7 +75,7 @@ def paired_markdown(results, a, b, tasks=DEFAULT_TASKS):
         oa, ob = method_outcomes(results, a, task), method_outcomes(results, b, task)
         if oa is None or ob is None:
             continue
-        only_a, only_b = paired_counts(oa, ob, f"{a} and {b} on {task}")
+        only_a, only_b = paired_counts({0: oa}, {0: ob}, f"{a} and {b} on {task}")  # one file, one training each
         rows.append(f"| {task} | {sum(oa.values())}/{len(oa)} | {sum(ob.values())}/{len(ob)} | {only_a} | {only_b} "
                     f"| {mcnemar_exact(only_a, only_b):.3f} |")
     if not rows:

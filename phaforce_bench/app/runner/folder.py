@@ -201,6 +201,8 @@ def _check_train_job(job, profile):
     cls = method_class(job.method)
     planned = apply_profile(cls.config_class(), _option(job, "--profile")).to_dict()
     planned["obs_mode"] = _option(job, "--obs")
+    if "--seed" in job.argv:  # a training seed other than the profile's
+        planned["seed"] = int(_option(job, "--seed"))
     planned = json.loads(json.dumps(planned))  # tuples as the file's lists
     differ = sorted(k for k in set(planned) | set(recorded) if recorded.get(k) != planned.get(k)) \
         if isinstance(recorded, dict) else ["(not an object)"]

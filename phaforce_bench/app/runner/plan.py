@@ -54,6 +54,14 @@ class RunProfile:
     workers: int = 2  # jobs at a time, one torch thread each
     obs_mode: str = "state"
     description: str = ""
+    # Training seeds per method (1 if not named): seed k of a method is trained with `train --seed k`, its data and
+    # trial seeds shared; a derived variant (w/o Fast) has its source's. The tables pool a cell's seeds.
+    train_seeds: dict = field(default_factory=dict)
+
+    def seeds_of(self, method):
+        """How many training seeds `method` gets (a derived variant: its source's)."""
+        source = getattr(method_class(method), "derived_from", None)
+        return self.train_seeds.get(source or method, 1)
 
 
 RUN_PROFILES = {
@@ -65,7 +73,9 @@ RUN_PROFILES = {
                         ablations={"phaforce_wo_fast": ("charger", "usb", "wipe-id", "wipe-ood")},
                         description="charger demos -> DP vs PhaForce (and PhaForce w/o Fast) on charger"),
     # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
-    "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations"),
+    # DP and PhaForce get 3 training seeds (Diffusion Policy's and robomimic's count), the other methods one.
+    "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations",
+                      train_seeds={"dp": 3, "phaforce": 3}),
     # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
     "paper": RunProfile("paper", "paper", workers=1, obs_mode="image", description="the paper's configuration"),
 }
@@ -85,8 +95,9 @@ class Job:
     slots: int = 1  # worker slots it takes: its own processes (collect spawns one episode worker per slot)
 
 
-def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None):
-    """The run profile `name` with the command line's narrowing (--tasks, --methods) and counts applied."""
+def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None, train_seeds=None):
+    """The run profile `name` with the command line's narrowing (--tasks, --methods) and counts applied
+    (train_seeds: that many training seeds for every method)."""
     if name not in RUN_PROFILES:
         raise ValueError(f"--profile {name!r}: expected one of {sorted(RUN_PROFILES)}")
     profile = RUN_PROFILES[name]
@@ -104,7 +115,11 @@ def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None):
         changes["trials"] = trials
     if workers is not None:
         changes["workers"] = workers
-    return replace(profile, **changes)
+    narrowed = replace(profile, **changes)
+    if train_seeds is not None:
+        trained = {getattr(method_class(m), "derived_from", None) or m for m, _ in evaluations(narrowed)}
+        narrowed = replace(narrowed, train_seeds={m: train_seeds for m in sorted(trained)})
+    return narrowed
 
 
 def evaluations(profile):
@@ -134,28 +149,49 @@ def plan_jobs(profile, out):
                                                           "--obs", profile.obs_mode, "--seed", str(profile.demo_seed),
                                                           "--workers", str(profile.workers), "--out", str(data)],
                           done=data.with_name(f"{data.name}.done"), task=demo, slots=profile.workers))
-        run = out / "runs" / f"{method}_{demo}"
-        cls = method_class(method)
-        source = getattr(cls, "derived_from", None)
-        if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
-            source_run = out / "runs" / f"{source}_{demo}"
-            src = add(Job("train", _fit_job_name(source, demo), _train_argv(source, demo, data, profile, source_run),
-                          done=source_run / "done", needs=(collect,), task=demo, method=source))
-            fit = add(Job("derive", _fit_job_name(method, demo),
-                          ["-m", "phaforce_bench.app.runner.derive", method, str(source_run), str(run)],
-                          done=run / "done", needs=(src,), task=demo, method=method))
-        else:
-            fit = add(Job("train", _fit_job_name(method, demo), _train_argv(method, demo, data, profile, run),
-                          done=run / "done", needs=(collect,), task=demo, method=method))
-        add(_eval_job("eval", f"eval {method} on {task}", out, method, task, profile.trials, profile.eval_seed,
-                      out / "eval" / f"eval_{method}_{task}.jsonl", "--resume"))
-        if method in EPISODE_FIGURE_METHODS:  # the paper's contact / phase / F_z figure, on the first trial's seed
-            add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(run / "policy.pt"), "--task", task,
-                                                         "--seed", str(profile.eval_seed), "--out",
-                                                         str(out / "plots" / f"episode_{method}_{task}.png")],
-                    done=run / f"episode_{task}.done", needs=(fit,), task=task, method=method))
+        for k in range(profile.seeds_of(method)):
+            fit = _fit_jobs(add, profile, out, method, demo, data, collect, k)
+            add(_eval_job("eval", _named(f"eval {method} on {task}", k), out, method, task, profile.trials,
+                          profile.eval_seed, out / "eval" / f"eval_{method}_{task}{_suffix(k)}.jsonl", "--resume",
+                          seed_index=k))
+            if method in EPISODE_FIGURE_METHODS and k == 0:  # the contact / phase / F_z figure, the first trial's seed
+                add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(_run_dir(out, method, demo)
+                                                                                       / "policy.pt"),
+                                                             "--task", task, "--seed", str(profile.eval_seed), "--out",
+                                                             str(out / "plots" / f"episode_{method}_{task}.png")],
+                        done=_run_dir(out, method, demo) / f"episode_{task}.done", needs=(fit,), task=task,
+                        method=method))
     # Every collection first: each takes all the slots, so none waits behind trainings that hold one.
     return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
+
+
+def _suffix(k):
+    """Training seed k's suffix in file and folder names: none for seed 0 (a one-seed study's names), _seed<k>."""
+    return f"_seed{k}" if k else ""
+
+
+def _named(name, k):
+    return f"{name} seed {k}" if k else name
+
+
+def _run_dir(out, method, demo, k=0):
+    return Path(out) / "runs" / f"{method}_{demo}{_suffix(k)}"
+
+
+def _fit_jobs(add, profile, out, method, demo, data, collect, k):
+    """Add the job that makes training seed k of `method`'s policy for `demo` (a training, or a derivation from the
+    source's seed k, whose training is added too); returns its name."""
+    run = _run_dir(out, method, demo, k)
+    source = getattr(method_class(method), "derived_from", None)
+    if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
+        source_run = _run_dir(out, source, demo, k)
+        src = add(Job("train", _fit_job_name(source, demo, k), _train_argv(source, demo, data, profile, source_run, k),
+                      done=source_run / "done", needs=(collect,), task=demo, method=source))
+        return add(Job("derive", _fit_job_name(method, demo, k),
+                       ["-m", "phaforce_bench.app.runner.derive", method, str(source_run), str(run)],
+                       done=run / "done", needs=(src,), task=demo, method=method))
+    return add(Job("train", _fit_job_name(method, demo, k), _train_argv(method, demo, data, profile, run, k),
+                   done=run / "done", needs=(collect,), task=demo, method=method))
 
 
 EXECUTOR_SWEEPS = {"latency_steps": "--latency"}  # sweepable executor settings -> their eval option
@@ -239,24 +275,25 @@ def video_jobs(profile, out):
             for method, task in evaluations(profile)]
 
 
-def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options):
-    """A `phaforce-bench eval` job of the run's policy for (method, task) into `jsonl`; done once its summary
-    exists; it waits for the job that makes the policy."""
+def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options, seed_index=0):
+    """A `phaforce-bench eval` job of the run's policy for (method, task) (training seed `seed_index`) into `jsonl`;
+    done once its summary exists; it waits for the job that makes the policy."""
     demo = get_task(task).demo_task
     jsonl = Path(jsonl)
-    return Job(kind, name, ["eval", "--checkpoint", str(Path(out) / "runs" / f"{method}_{demo}" / "policy.pt"),
+    return Job(kind, name, ["eval", "--checkpoint", str(_run_dir(out, method, demo, seed_index) / "policy.pt"),
                             "--task", task, "--trials", str(trials), "--seed", str(seed), "--out", str(jsonl),
                             *options],
                done=summary_path(jsonl),
-               needs=(_fit_job_name(method, demo),), task=task, method=method)
+               needs=(_fit_job_name(method, demo, seed_index),), task=task, method=method)
 
 
-def _fit_job_name(method, demo_task):
-    """The job that makes `method`'s policy for `demo_task`: its training run, or its derivation (derived_from)."""
+def _fit_job_name(method, demo_task, k=0):
+    """The job that makes `method`'s policy for `demo_task` (training seed k): its training run, or its derivation
+    (derived_from)."""
     verb = "derive" if getattr(method_class(method), "derived_from", None) else "train"
-    return f"{verb} {method} on {demo_task}"
+    return _named(f"{verb} {method} on {demo_task}", k)
 
 
-def _train_argv(method, task, data, profile, run):
-    return ["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
-            "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"]
+def _train_argv(method, task, data, profile, run, k=0):
+    return (["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
+             "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"] + (["--seed", str(k)] if k else []))
