@@ -24,6 +24,8 @@ DIAGNOSTICS = {
                                          "reruns' end state"),
     "rdp-held-wrench": ("rdp_held_wrench", "RDP without its reactive path: each chunk decoded once with the wrench "
                                            "held, evaluated"),
+    "horizons": ("horizons", "each task's expert episode lengths over the demonstration seeds against its horizon "
+                             "and the headroom rule (>= 2x median, >= 1.3x longest)"),
     "pb-isolation": ("pb_isolation", "PhaForce's phase belief in the Slow gates vs the Fast route, composed from "
                                      "PhaForce and w/o PB"),
 }
