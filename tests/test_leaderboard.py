@@ -77,5 +77,5 @@ def test_an_outside_method_evaluated_through_the_one_metrics_path_is_a_leaderboa
 
 def test_leaderboard_imports_what_import_names(capsys):
     # the option was parsed and ignored before (exit 0 with a module that does not exist)
-    assert main(["leaderboard", "results/cpu", "--import", "no_such_module_here"]) == 2
+    assert main(["leaderboard", "results/protocol_v2/cpu", "--import", "no_such_module_here"]) == 2
     assert "no_such_module_here" in capsys.readouterr().err

@@ -2,6 +2,7 @@
 
 import os
 import platform
+import sys
 
 
 def machine_description() -> str:
@@ -21,4 +22,8 @@ def machine_description() -> str:
     except (ValueError, OSError, AttributeError):
         pass
     gl = os.environ.get("MUJOCO_GL", "unset")
-    return f"{cpu}, {os.cpu_count()} cores{mem}, {platform.system()} {platform.release()}, MUJOCO_GL={gl}"
+    # The torch build, where torch is loaded (every command that trains or evaluates): trained weights differ
+    # between builds as between CPU models; not imported here for the commands that only read records.
+    torch = sys.modules.get("torch")
+    build = f", torch {torch.__version__}" if torch is not None and hasattr(torch, "__version__") else ""
+    return f"{cpu}, {os.cpu_count()} cores{mem}, {platform.system()} {platform.release()}, MUJOCO_GL={gl}{build}"
