@@ -325,6 +325,24 @@ def test_a_job_whose_prerequisite_runs_again_runs_again(tmp_path):
     assert sorted(order(tmp_path)) == ["a", "b", "c", "d"] and timing["skipped"] == []
 
 
+def test_keeping_evaluations_runs_only_what_the_missing_ones_need(tmp_path):
+    """A study continued in a session that kept the records but not the checkpoints (--keep-evaluations): the
+    committed evaluations stand, and only the jobs a missing one needs run. a -> b -> d and a -> c, as in
+    fake_jobs, with the leaves c and d the evaluations."""
+    from phaforce_bench.app.runner.scheduler import up_to_date
+
+    jobs = fake_jobs(tmp_path)
+    (tmp_path / "c.done").touch()  # c evaluated and committed; d not
+    assert up_to_date(jobs, keep_evaluations=True) == {"c"}
+    timing = run_jobs(jobs, tmp_path, workers=1, launch=launcher(tmp_path), log=lambda *a: None,
+                      keep_evaluations=True)
+    assert order(tmp_path) == ["a", "b", "d"] and timing["skipped"] == ["c"]
+    assert up_to_date(jobs, keep_evaluations=True) == {"a", "b", "c", "d"}
+    for name in "ab":  # a fresh clone again: every evaluation recorded, nothing runs
+        (tmp_path / f"{name}.done").unlink()
+    assert up_to_date(jobs, keep_evaluations=True) == {"a", "b", "c", "d"} and up_to_date(jobs) == set()
+
+
 def test_a_sweep_of_policies_since_retrained_is_left_out_of_the_report(tmp_path):
     from phaforce_bench.app.runner.report import sweep_tables
 

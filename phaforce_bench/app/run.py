@@ -27,6 +27,11 @@ def add_arguments(p):
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
                         "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
+    p.add_argument("--keep-evaluations", action="store_true",
+                   help="count an evaluation whose records exist as done even where its policy is not on disk, and "
+                        "run only what the missing evaluations need (a study continued on a machine, or in a session, "
+                        "that kept the records but not the checkpoints); without it a retrained policy is evaluated "
+                        "again")
     p.add_argument("--dry-run", action="store_true",
                    help="print the jobs, which are done and which would run with their estimates, and run nothing")
     p.add_argument("--video", action="store_true",
@@ -58,7 +63,7 @@ def main(args):
                          f"tasks {list(profile.tasks)}, ablations on their own tasks {dict(profile.ablations)})")
     if args.dry_run:
         check_results_folder(out, profile, jobs)
-        print(plan_text(jobs, recorded_durations(out), profile.workers))
+        print(plan_text(jobs, recorded_durations(out), profile.workers, args.keep_evaluations))
         return
     check_writable(out / "run.json", "--out")
     command = command_line()
@@ -85,7 +90,8 @@ def _run(args, profile, out, jobs, pairs, command):
     # files only, and the same command continues the run.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far, history=history)
+        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far, history=history,
+                          keep_evaluations=args.keep_evaluations)
     finally:
         signal.signal(signal.SIGTERM, previous)
     record = update_run_record(out, profile, command, timing, session)

@@ -123,21 +123,35 @@ class Progress:
                  f"ETA {_fmt(self.eta(pending, running, now))})")
 
 
-def up_to_date(jobs):
+def up_to_date(jobs, keep_evaluations=False):
     """Names of the jobs a run skips: its output exists and so do those of everything it needs (make's rule: a job
     whose prerequisite runs again, e.g. a training of a fresh clone beside committed evaluations, runs again too).
+    keep_evaluations: an evaluation (any job nothing else needs: eval, video, plot) whose output exists is kept
+    even where its policy is gone, and a job runs only if a missing evaluation needs it: a study continued on a
+    machine that kept the records but not the checkpoints trains only what it has not evaluated.
     `jobs` in dependency order."""
     skipped = set()
     for job in jobs:
         if job.done.exists() and all(n in skipped for n in job.needs):
             skipped.add(job.name)
-    return skipped
+    if not keep_evaluations:
+        return skipped
+    by_name = {j.name: j for j in jobs}
+    needed = {n for j in jobs for n in j.needs}
+    run = {j.name for j in jobs if j.name not in needed and not j.done.exists()}
+    todo = list(run)
+    while todo:
+        for name in by_name[todo.pop()].needs:
+            if name not in run and name not in skipped:
+                run.add(name)
+                todo.append(name)
+    return set(by_name) - run
 
 
-def plan_text(jobs, history=None, workers=2):
+def plan_text(jobs, history=None, workers=2, keep_evaluations=False):
     """What a run would do, without doing it: each job, whether it is done or would run and its estimate (the
     ETA's), and the total."""
-    skipped = up_to_date(jobs)
+    skipped = up_to_date(jobs, keep_evaluations)
     progress = Progress(jobs, workers, log=None, history=history)
     todo = [j for j in jobs if j.name not in skipped]
     lines = [f"{'done' if j.name in skipped else 'to run':7s} {j.name}"
@@ -147,11 +161,11 @@ def plan_text(jobs, history=None, workers=2):
     return "\n".join(lines)
 
 
-def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None):
+def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False):
     """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
     on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
-    s, timed by earlier sessions) informs the ETA."""
+    s, timed by earlier sessions) informs the ETA; keep_evaluations: up_to_date's."""
     started_at = time.monotonic()
     names = {j.name for j in jobs}
     if len(names) != len(jobs):  # running jobs are watched by name: a second of one name would go unwatched
@@ -161,7 +175,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
         unknown = [n for n in job.needs if n not in names]
         if unknown:
             raise ValueError(f"job {job.name!r} needs {unknown}, which the plan does not hold")
-    skipped = up_to_date(jobs)
+    skipped = up_to_date(jobs, keep_evaluations)
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
