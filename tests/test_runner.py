@@ -177,6 +177,10 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
     assert str(job.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id.summary.json")
     latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))
     assert latency[0].argv[-2:] == ["--latency", "0"] and len(latency) == 2 * len(evaluations(profile))
+    protocol = sweep_jobs(profile, tmp_path, *parse_sweep("early_stop=1,0"))  # the same policies to the horizon
+    v3, end_state = protocol[:2]
+    assert v3.argv[-1] == "--resume" and end_state.argv[-1] == "--no-early-stop"
+    assert str(end_state.done).endswith("sweeps/early_stop=0/eval_dp_charger.summary.json")
     for bad in ("board_raise", "board_raise=a,b", "=1"):
         with pytest.raises(ValueError, match="expected PARAM=V1,V2"):
             parse_sweep(bad)
@@ -189,7 +193,7 @@ def test_sweep_values_are_finite_distinct_and_whole_steps_for_executor_settings(
 
     for bad, why in (("horizon=40,40", "given twice"), ("board_raise=0,0.0", "given twice"),
                      ("board_raise=nan,inf", "finite"), ("latency_steps=1.5", "whole numbers"),
-                     ("latency_steps=-3", "whole numbers")):
+                     ("latency_steps=-3", "whole numbers"), ("early_stop=0,2", "<= 1")):
         with pytest.raises(ValueError, match=why):
             parse_sweep(bad)
     assert parse_sweep("latency_steps=0,3.0") == ("latency_steps", (0, 3))

@@ -26,7 +26,8 @@ def add_arguments(p):
     p.add_argument("--out", help="results folder (default results/<profile>)")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
-                        "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004) or latency_steps=0,3,6")
+                        "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004), latency_steps=0,3,6, or "
+                        "early_stop=1,0 (protocol v3 against the state at the horizon, the count before v3)")
     p.add_argument("--keep-evaluations", action="store_true",
                    help="count an evaluation whose records exist as done even where its policy is not on disk, and "
                         "run only what the missing evaluations need (a study continued on a machine, or in a session, "

@@ -194,7 +194,10 @@ def _fit_jobs(add, profile, out, method, demo, data, collect, k):
                    done=run / "done", needs=(collect,), task=demo, method=method))
 
 
-EXECUTOR_SWEEPS = {"latency_steps": "--latency"}  # sweepable executor settings -> their eval option
+# Sweepable settings of the executor and the protocol -> (their eval options at a value, the largest value). The
+# early_stop sweep evaluates the same policies under protocol v3 (1) and to the horizon (0, the count before v3).
+EXECUTOR_SWEEPS = {"latency_steps": (lambda v: ["--latency", str(v)], None),
+                   "early_stop": (lambda v: [] if v else ["--no-early-stop"], 1)}
 
 
 def parse_sweep(text):
@@ -209,8 +212,10 @@ def parse_sweep(text):
     if not all(math.isfinite(v) for v in parsed):
         raise ValueError(f"--sweep {text!r}: every value must be a finite number")
     if name in EXECUTOR_SWEEPS:
-        if any(v != int(v) or v < 0 for v in parsed):
-            raise ValueError(f"--sweep {text!r}: {name} counts control steps: whole numbers >= 0")
+        top = EXECUTOR_SWEEPS[name][1]
+        if any(v != int(v) or v < 0 or (top is not None and v > top) for v in parsed):
+            raise ValueError(f"--sweep {text!r}: {name} takes whole numbers >= 0"
+                             + (f" and <= {top}" if top is not None else " (control steps)"))
         parsed = tuple(int(v) for v in parsed)
     if len(set(parsed)) != len(parsed):  # two jobs of one name would write one file (the runner keys jobs by name)
         raise ValueError(f"--sweep {text!r}: a value is given twice")
@@ -257,7 +262,7 @@ def sweep_jobs(profile, out, param, values):
         if task not in tasks:
             continue
         for value in values:
-            option = [EXECUTOR_SWEEPS[param], str(value)] if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
+            option = EXECUTOR_SWEEPS[param][0](value) if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
             jobs.append(_eval_job("eval", f"eval {method} on {task} at {param}={value:g}", out, method, task,
                                   profile.trials, profile.eval_seed,
                                   Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl",
