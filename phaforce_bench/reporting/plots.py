@@ -84,9 +84,17 @@ def plot_episode(traces, spec, out, title=""):
     save_figure(fig, out, dpi=120)
 
 
-def plot_success_rates(table, out, title="Success rate per task (95 % Wilson interval)"):
+def _bar_edge(values, task, wilson, seeds):
+    """An error bar's end: one training run's Wilson bound, else (several training seeds) their extreme SR."""
+    value = values.get(f"{task}_{wilson}")
+    return values.get(f"{task}_{seeds}", np.nan) if value is None else value
+
+
+def plot_success_rates(table, out, title="Success rate per task (95 % Wilson interval; several training seeds: their "
+                                         "mean and range)"):
     """Grouped bars of a tables.main_table: one group per task, one bar per method with a row of numbers, each
-    with its Wilson interval as the error bar. Methods without any evaluated task are left out."""
+    with its Wilson interval as the error bar, or over several training seeds their mean with the range (min-max).
+    Methods without any evaluated task are left out."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -103,8 +111,8 @@ def plot_success_rates(table, out, title="Success rate per task (95 % Wilson int
     for i, v in enumerate(rows):
         x = np.arange(len(tasks)) + (i - (len(rows) - 1) / 2) * width
         sr = np.array([v.get(f"{t}_sr", np.nan) for t in tasks], float)
-        lo = sr - np.array([v.get(f"{t}_sr_lo", np.nan) for t in tasks], float)
-        hi = np.array([v.get(f"{t}_sr_hi", np.nan) for t in tasks], float) - sr
+        lo = sr - np.array([_bar_edge(v, t, "sr_lo", "sr_min") for t in tasks], float)
+        hi = np.array([_bar_edge(v, t, "sr_hi", "sr_max") for t in tasks], float) - sr
         ax.bar(x, np.nan_to_num(sr), width, yerr=np.nan_to_num(np.stack([lo, hi])), capsize=2,
                label=method_label(v["method"]))
     ax.set_xticks(np.arange(len(tasks)), [TASK_LABELS[t] for t in tasks])
