@@ -39,6 +39,7 @@ from robosuite_tasks.plug_in.constants import (
     START_YAW_RANGE,
     SUCCESS_AXIS_TOL_DEG,
     SUCCESS_DEPTH_TOL,
+    USB_HORIZON,
     WALL_TOLERANCE,
 )
 from robosuite_tasks.plug_in.objects import plug_object, socket_object
@@ -287,6 +288,9 @@ class USBPlugIn(PlugInEnv):
     PIN_HALF_XY = (0.006, 0.00225)
     PIN_LENGTH = 0.012
     _clearance = 2.5e-4
+
+    def __init__(self, horizon=USB_HORIZON, **kwargs):  # the slower search of the tighter fit: 37 s (constants.py)
+        super().__init__(horizon=horizon, **kwargs)
     PLUG_RGBA = (0.75, 0.16, 0.12, 1.0)  # red USB body: stands out from the black fingers
     PIN_RGBA = (0.78, 0.8, 0.83, 1.0)  # steel shell
     SOCKET_RGBA = (0.12, 0.3, 0.7, 1.0)  # blue port block

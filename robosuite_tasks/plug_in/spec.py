@@ -16,6 +16,7 @@ from robosuite_tasks.plug_in.constants import (
     INSERT_FZ_TARGET,
     INSERT_SUBSPACE,
     SEARCH_SUBSPACE,
+    USB_HORIZON,
 )
 from robosuite_tasks.plug_in.labels import label_plug_in
 from robosuite_tasks.plug_in.metrics import (PLUG_IN_FAILURE_MODES, PLUG_IN_METRICS, plug_in_failure_mode,
@@ -54,6 +55,7 @@ USB = replace(
     CHARGER,
     name="usb",
     env="robosuite_tasks.plug_in.env:USBPlugIn",
+    horizon=USB_HORIZON,
     gym_id="USBPlugIn-v0",
     description="USB plug-in: 12 x 4.5 mm pin, 0.25 mm clearance, socket pose randomised; seated and within 3 deg",
 )
