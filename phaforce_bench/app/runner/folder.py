@@ -46,7 +46,7 @@ def hold_folder(out, command=""):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / LOCK_FILE
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)  # the umask applies, as to every other output
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -63,12 +63,6 @@ def hold_folder(out, command=""):
     finally:
         _HELD.remove(fd)
         os.close(fd)  # the lock ends with the last of its jobs, which hold a copy of the descriptor
-
-
-def _umask():
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _holder(fd):
@@ -109,8 +103,9 @@ def check_results_folder(out, profile, jobs=()):
     if path.exists():
         try:
             recorded = json.loads(path.read_text())["profile"]
-            recorded.get("name")
-        except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError) as e:
+            if not isinstance(recorded, dict):
+                raise TypeError(f"its profile is {recorded!r}, not an object")
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
             raise ValueError(f"{path}: not a readable run record ({e}); move the folder aside or use another --out") \
                 from None
         for key in PROFILE_KEYS:
