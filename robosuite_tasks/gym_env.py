@@ -51,6 +51,7 @@ class ContactRichGymEnv(gym.Env):
         self.env = robosuite.make(env_name, **env_kwargs)
         self.render_mode = render_mode
         obs = self.env.reset()
+        self._held = 0  # consecutive steps the task's success condition has held (protocol v3)
         self.observation_space = spaces.Dict({k: self._space_for(k, v) for k, v in self._filter(obs).items()})
         self.action_space = spaces.Box(*_float32_inside(*self.env.action_spec), dtype=np.float32)
 
