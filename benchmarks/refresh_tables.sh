@@ -11,7 +11,9 @@ from phaforce_bench.reporting.tables import failure_mode_table, load_summaries, 
 print(to_markdown(failure_mode_table(load_summaries(Path('results').glob('eval_*.summary.json')))))" > /tmp/modes.md 2>/dev/null
 { phaforce-bench diag paired phaforce dp; for m in phaforce_wo_fast phaforce_wo_pb phaforce_wo_ori rdp; do
     phaforce-bench diag paired phaforce "$m" | sed '1s/^|/\n|/'; done; } > /tmp/paired.md
-[ -f results/cpu/summary.md ] && python benchmarks/readme_results.py results/cpu > /tmp/cpu_run.md
+# The README's CPU_RUN_RESULTS block is the protocol-v2 study until the v3 re-run in results/cpu/ is whole.
+CPU_STUDY=results/protocol_v2/cpu
+[ -f $CPU_STUDY/summary.md ] && python benchmarks/readme_results.py $CPU_STUDY > /tmp/cpu_run.md
 python - <<'PY'
 import os
 import re
@@ -25,7 +27,7 @@ blocks = {"RESULTS_TABLE": full, "MECHANISMS_TABLE": open("/tmp/mech_table.md").
           "PB_ISOLATION_TABLE": open("/tmp/pb_table.md").read().rstrip(),
           "FAILURE_MODES_TABLE": open("/tmp/modes.md").read().rstrip(),
           "RDP_MECHANISMS_TABLE": open("/tmp/rdp_mech_table.md").read().rstrip()}
-if os.path.exists("results/cpu/summary.md"):  # the committed `run --profile cpu`, once it has written its tables
+if os.path.exists("/tmp/cpu_run.md"):  # the committed `run --profile cpu`, once it has written its tables
     blocks["CPU_RUN_RESULTS"] = open("/tmp/cpu_run.md").read().rstrip()
 for p in ("BENCHMARKS.md", "README.md"):
     s = open(p).read()
