@@ -49,6 +49,19 @@ def check_overrides(config_class, overrides):
                                      f"(default {list(default)}), got {item!r}")
 
 
+def resolved_config(method, profile, overrides=None):
+    """The config `method` trains with under `profile` and the overrides (--set, --obs, --seed), checked
+    (check_overrides): what a training run's config.json records."""
+    from phaforce_bench.core.policy import apply_profile
+    from phaforce_bench.core.registry import method_class
+
+    config = apply_profile(method_class(method).config_class(), profile)
+    if overrides:
+        check_overrides(type(config), overrides)
+        config = type(config).from_dict({**config.to_dict(), **overrides})
+    return config
+
+
 def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
                  log=print):
     """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
@@ -61,15 +74,11 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     """
     from phaforce_bench.core.data import SequenceDataset, split_demos
     from phaforce_bench.core.dataset import read_metadata
-    from phaforce_bench.core.policy import apply_profile
     from phaforce_bench.core.registry import get_task, method_class
     from phaforce_bench.lib.spec import TaskSpec
 
     cls = method_class(method)
-    config = apply_profile(cls.config_class(), profile)
-    if overrides:
-        check_overrides(type(config), overrides)
-        config = type(config).from_dict({**config.to_dict(), **overrides})
+    config = resolved_config(method, profile, overrides)
     task = read_metadata(data)["task"] if task is None else task
     spec = task if isinstance(task, TaskSpec) else get_task(task)
     demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)

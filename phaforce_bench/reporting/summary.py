@@ -153,6 +153,11 @@ def train_seed(run):
     return run.get("train_seed")
 
 
+def seed_order(seed):
+    """Sort key of training seeds: in order, a record's unknown seed (None) last."""
+    return (seed is None, seed)
+
+
 def _sum_counts(dicts):
     out = {}
     for d in dicts:
@@ -168,7 +173,7 @@ def pool_train_seeds(per_seed):
     in seed order. One seed: its results unchanged (no "per_seed")."""
     if len(per_seed) == 1:
         return next(iter(per_seed.values()))
-    seeds = sorted(per_seed, key=lambda s: (s is None, s))
+    seeds = sorted(per_seed, key=seed_order)
     rows = [per_seed[s] for s in seeds]
     trials, successes = sum(r["trials"] for r in rows), sum(r["successes"] for r in rows)
     names = sorted({m for r in rows for m in r.get("metrics", {})})

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from phaforce_bench.reporting import paper_results
 from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_versions, pool_train_seeds,
-                                              read_summary, read_trials, seed_rates, train_seed, trials_path)
+                                              read_summary, read_trials, seed_order, seed_rates, train_seed,
+                                              trials_path)
 from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
@@ -346,7 +347,7 @@ def paired_counts(a, b, names):
     of the two (each training enters one pair, so the pairs are independent trainings). `names` (e.g. "phaforce and
     dp on usb") says which in the error for evaluations on different trial seeds."""
     only_a = only_b = 0
-    for sa, sb in zip(sorted(a, key=_seed_order), sorted(b, key=_seed_order)):
+    for sa, sb in zip(sorted(a, key=seed_order), sorted(b, key=seed_order)):
         x, y = a[sa], b[sb]
         if sorted(x) != sorted(y):
             raise RecordError(f"{names} were evaluated on different seeds ({len(x)} and {len(y)} trials): not a "
@@ -354,10 +355,6 @@ def paired_counts(a, b, names):
         only_a += sum(x[s] and not y[s] for s in x)
         only_b += sum(y[s] and not x[s] for s in x)
     return only_a, only_b
-
-
-def _seed_order(seed):
-    return (seed is None, seed)
 
 
 def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):

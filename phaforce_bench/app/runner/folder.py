@@ -112,14 +112,14 @@ def check_results_folder(out, profile, jobs=()):
             if key in recorded and recorded[key] != getattr(profile, key):
                 raise ValueError(f"{out}: written with {key} = {recorded[key]!r} (profile {recorded.get('name')!r}), "
                                  f"this run has {getattr(profile, key)!r}: use another --out")
+    done = [job for job in jobs if job.done.exists() and job.kind in _JOB_CHECKS]
+    planned = {job.done for job in done if job.kind in ("eval", "video")}  # checked in full below
     for summary in (sorted(out.glob(f"eval/{SUMMARY_GLOB}")) + sorted(out.glob(f"sweeps/*/{SUMMARY_GLOB}"))
                     + sorted(out.glob(f"videos/{SUMMARY_GLOB}"))):
-        _check_evaluation(summary, profile)
-    for job in jobs:
-        if job.done.exists():
-            check = _JOB_CHECKS.get(job.kind)
-            if check:
-                check(job, profile)
+        if summary not in planned:  # another plan's evaluation in the folder: its versions and profile
+            _check_evaluation(summary, profile)
+    for job in done:
+        _JOB_CHECKS[job.kind](job, profile)
 
 
 def _check_evaluation(summary, profile, trials=None, seed=None):
@@ -184,8 +184,7 @@ def _check_collect_job(job, profile):
 
 
 def _check_train_job(job, profile):
-    from phaforce_bench.core.policy import apply_profile
-    from phaforce_bench.core.registry import method_class
+    from phaforce_bench.app.train import resolved_config
 
     run = Path(_option(job, "--out"))
     path = run / "config.json"
@@ -193,18 +192,15 @@ def _check_train_job(job, profile):
         recorded = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise ValueError(f"{path}: not a readable training config ({e}); move {run} aside to train again") from None
-    cls = method_class(job.method)
-    planned = apply_profile(cls.config_class(), _option(job, "--profile")).to_dict()
-    planned["obs_mode"] = _option(job, "--obs")
+    if not isinstance(recorded, dict):
+        _refuse(path, "a config", recorded, "an object")
+    overrides = {"obs_mode": _option(job, "--obs")}
     if "--seed" in job.argv:  # a training seed other than the profile's
-        planned["seed"] = int(_option(job, "--seed"))
-    planned = json.loads(json.dumps(planned))  # tuples as the file's lists
-    differ = sorted(k for k in set(planned) | set(recorded) if recorded.get(k) != planned.get(k)) \
-        if isinstance(recorded, dict) else ["(not an object)"]
+        overrides["seed"] = int(_option(job, "--seed"))
+    planned = json.loads(json.dumps(resolved_config(job.method, _option(job, "--profile"), overrides).to_dict()))
+    differ = sorted(k for k in set(planned) | set(recorded) if recorded.get(k) != planned.get(k))  # lists as JSON's
     if differ:
-        key = differ[0]
-        _refuse(path, f"{key} =" if isinstance(recorded, dict) else "a config", recorded.get(key)
-                if isinstance(recorded, dict) else recorded, planned.get(key))
+        _refuse(path, f"{differ[0]} =", recorded.get(differ[0]), planned.get(differ[0]))
 
 
 _JOB_CHECKS = {"collect": _check_collect_job, "train": _check_train_job, "eval": _check_eval_job,
