@@ -208,6 +208,8 @@ def _scored_spec():
     them), a metric, failure modes and a per-step histogram of F_n over the press steps."""
     from dataclasses import replace
 
+    from phaforce_bench.lib.spec import Milestone
+
     def series(evaluations, phases):
         return {"normal_force": np.array([e["normal_force"] for e, p in zip(evaluations, phases) if p == 1])}
 
@@ -216,7 +218,9 @@ def _scored_spec():
                    episode_metrics=lambda evaluations, phases: {"peak_force": max(e["normal_force"] for e in evaluations)},
                    failure_modes=("no_contact", "pressed_too_little"),
                    failure_mode=lambda evaluations, phases: "no_contact" if max(phases) == 0 else "pressed_too_little",
-                   histograms={"normal_force": [0.0, 5.0, 10.0, 20.0]}, episode_series=series)
+                   histograms={"normal_force": [0.0, 5.0, 10.0, 20.0]}, episode_series=series,
+                   funnel=(Milestone("touched", lambda e: e["normal_force"] > 0), Milestone("pressed_10",
+                                                                                           lambda e: e["normal_force"] > 10)))
 
 
 def _episode(phases, forces, success, reason="horizon"):
@@ -235,15 +239,18 @@ def test_a_trial_is_scored_by_the_furthest_phase_its_signals_reach():
     spec = _scored_spec()
     row = score_trial(spec, _episode([0, 1, 1, 0], [0.0, 3.0, 12.0, 1.0], success=False), trial=2, seed=9)
     assert list(row) == ["trial", "seed", "success", "success_step", "success_at_end", "length", "termination_reason",
-                         "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms"]  # "run" after
+                         "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms",
+                         "funnel"]  # "run" after
     assert (row["trial"], row["seed"], row["success"], row["length"]) == (2, 9, False, 4)
     assert row["phase_reached"] == "press" and row["failure_reason"] == "horizon in phase 'press'"
     assert row["failure_mode"] == "pressed_too_little" and row["metrics"] == {"peak_force": 12.0}
     assert row["histograms"] == {"normal_force": [1, 0, 1]}  # the press steps only: 3 N and 12 N
+    assert row["funnel"] == {"touched": 1, "pressed_10": 2}  # the first step each milestone held
     done = score_trial(spec, _episode([0, 1, 2], [0.0, 9.0, 0.0], success=True, reason="success"), trial=0, seed=1)
     assert done["phase_reached"] == "done" and done["failure_reason"] is None and done["failure_mode"] is None
     assert (done["success_step"], done["success_at_end"], row["success_step"], row["success_at_end"]) == \
         (2, True, None, False)
+    assert done["funnel"] == {"touched": 1, "pressed_10": None}  # never above 10 N
     json.dumps(done)  # plain JSON types: a JSONL line as it is
 
 
@@ -264,6 +271,7 @@ def test_the_summary_counts_failures_by_phase_and_reads_back_through_the_tables_
     assert summary["failure_modes"] == {"no_contact": 1, "pressed_too_little": 2}
     assert summary["histograms"] == {"normal_force": {"edges": [0.0, 5.0, 10.0, 20.0], "counts": [1, 1, 1]}}
     assert summary["metrics"] == {"peak_force": (0.0 + 4.0 + 15.0 + 8.0) / 4}
+    assert summary["funnel"] == {"touched": 3, "pressed_10": 1}  # trials that reached each milestone
 
     jsonl = tmp_path / "eval_test-hover_table-press-scored.jsonl"
     records = TrialRecords(jsonl, run, log=quiet)

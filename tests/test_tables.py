@@ -156,7 +156,7 @@ def test_the_tables_command_writes_every_table_in_three_formats_and_names_a_miss
     out = capsys.readouterr().out
     assert "## This benchmark (simulation)" in out and "## The paper (real robot), for comparison" in out
     names = {p.stem for p in (tmp_path / "tables").glob("*.tex")}
-    assert names == {"main", "wiping_wipe-id", "wiping_wipe-ood", "ablation", "variants", "paper_main",
+    assert names == {"main", "rank_agreement", "wiping_wipe-id", "wiping_wipe-ood", "ablation", "variants", "paper_main",
                      "paper_wiping_wipe-id", "paper_wiping_wipe-ood", "paper_ablation"}
     assert all((tmp_path / "tables" / f"{n}{s}").exists() for n in names for s in (".md", ".csv"))
     assert main(["tables", str(tmp_path / "nowhere")]) == 2

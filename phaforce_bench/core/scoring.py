@@ -2,8 +2,8 @@
 
     row = score_trial(spec, episode, trial=0, seed=1000)
     # {"trial", "seed", "success", "success_step", "success_at_end", "length", "termination_reason",
-    #  "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms"}: an `eval` JSONL line less its
-    #  run record, in this key order
+    #  "phase_reached", "failure_reason", "failure_mode", "metrics", "histograms", "funnel"}: an `eval` JSONL
+    #  line less its run record, in this key order
 
 success: protocol v3's, the task's success condition held for 0.5 s (the episode ends there), or with
 --no-early-stop the state at the horizon; success_step: the step at which that hold completed (None: never);
@@ -12,7 +12,7 @@ success_at_end: whether the condition held at the episode's last step (the count
 The one place a trial is scored: `phaforce-bench eval`, the runner and the diagnostics read an episode the same way.
 Everything comes from the episode's own signals and evaluate() dicts through the task's declaration: the labeller's
 phases, the furthest phase reached (the phases are declared in execution order), the task's episode metrics,
-failure mode and per-step histograms.
+failure mode, per-step histograms and funnel (the first step of each milestone).
 """
 
 import numpy as np
@@ -33,6 +33,11 @@ def trial_histograms(spec, evaluations, phases):
             for name, edges in spec.histograms.items()}
 
 
+def trial_funnel(spec, evaluations):
+    """{milestone: the first step (0-based) at which it held, None if never} of the task's funnel; {} if none."""
+    return {m.name: next((t for t, e in enumerate(evaluations) if m.reached(e)), None) for m in spec.funnel}
+
+
 def score_trial(spec, episode, trial, seed, phases=None):
     """The row of trial `trial` (seeded `seed`) that `episode` scores on `spec`: success, length, termination and
     failure reason, the furthest phase reached, the task's failure mode (failures only), metrics and histograms.
@@ -50,4 +55,5 @@ def score_trial(spec, episode, trial, seed, phases=None):
             "failure_reason": None if episode.success else f"{episode.termination_reason} in phase {reached!r}",
             "failure_mode": (spec.failure_mode(episode.evaluations, phases)
                              if spec.failure_mode and not episode.success else None),
-            "metrics": metrics, "histograms": trial_histograms(spec, episode.evaluations, phases)}
+            "metrics": metrics, "histograms": trial_histograms(spec, episode.evaluations, phases),
+            "funnel": trial_funnel(spec, episode.evaluations)}

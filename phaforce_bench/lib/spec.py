@@ -80,6 +80,20 @@ class Phase:
         return channel_mask(self.subspace)
 
 
+@dataclass(frozen=True)
+class Milestone:
+    """One stage of a task's funnel: what a trial has done once `reached` holds at some step.
+
+    reached: an evaluate() dict -> bool. A task declares its milestones in execution order (TaskSpec.funnel); each
+    trial's record keeps the first step at which each held, and the funnel table counts the trials that got that far,
+    so a reader sees where a method's trials stop (ManiSkill's evaluate() dicts, read as a funnel).
+    """
+
+    name: str
+    reached: Callable[[dict], bool]
+    description: str = ""
+
+
 _KIND_NAMES = {float: "float", int: "int", bool: "bool"}
 
 
@@ -225,6 +239,9 @@ class TaskSpec:
         gripper_held_below: measured gripper width (m) below which the gripper reads as holding the task's
             object (a policy with gripper_obs="binary" sees only that bit); between the widths measured
             holding and open in the demonstrations. 0: not declared.
+        funnel: Milestones in execution order (grasped, reached, ... the success condition); each trial's record
+            keeps the first step each held at, and `tables` shows how many trials got how far. Adding or changing
+            one changes no result, so it is not a version.
     """
 
     name: str
@@ -247,6 +264,7 @@ class TaskSpec:
     version: str = "1"
     gripper_levels: tuple = ()
     gripper_held_below: float = 0.0
+    funnel: tuple = ()
 
     @property
     def env_name(self):

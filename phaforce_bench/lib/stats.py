@@ -30,3 +30,27 @@ def mcnemar_exact(only_a, only_b):
         return 1.0
     tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
     return min(1.0, 2 * tail)
+
+
+def kendall_tau_b(x, y):
+    """Kendall's tau-b of paired values x, y (ties allowed: tau-b divides by the untied pairs of each side), the
+    rank agreement of two orderings: 1 the same order, -1 reversed, 0 none. nan with fewer than 2 pairs or where one
+    side is all ties."""
+    if len(x) != len(y):
+        raise ValueError(f"kendall_tau_b needs paired values: {len(x)} x against {len(y)} y")
+    concordant = discordant = ties_x = ties_y = 0
+    for i in range(len(x)):
+        for j in range(i + 1, len(x)):
+            dx, dy = x[i] - x[j], y[i] - y[j]
+            if dx == 0 and dy == 0:
+                continue  # tied on both sides: in neither count (scipy's tau-b alike)
+            if dx == 0:
+                ties_x += 1
+            elif dy == 0:
+                ties_y += 1
+            elif (dx > 0) == (dy > 0):
+                concordant += 1
+            else:
+                discordant += 1
+    denom = math.sqrt((concordant + discordant + ties_x) * (concordant + discordant + ties_y))
+    return (concordant - discordant) / denom if denom else float("nan")

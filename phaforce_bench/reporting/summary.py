@@ -14,6 +14,8 @@
                                count before protocol v3; with the early stop, the successes)
     histograms                 {name: {"edges", "counts"}}: the trials' per-step histograms summed (tasks with any)
     failure_modes              {mode: failed trials of that mode} (tasks that classify their failures)
+    funnel                     {milestone: trials that reached it} in the task's order (TaskSpec.funnel; records
+                               made before the funnel lack it)
 
 The header is the command's record (date, command, machine) and sits beside "run" and "results". Files written
 before a key existed lack it: readers take `results.get(...)` for the optional ones.
@@ -64,6 +66,8 @@ def summarise(rows, spec):
             [r["histograms"][name] for r in rows], axis=0).astype(int).tolist()} for name, edges in spec.histograms.items()}
     if spec.failure_modes:  # the task's own classification of its failed trials (e.g. the plug-in modes)
         summary["failure_modes"] = {m: sum(1 for r in rows if r["failure_mode"] == m) for m in spec.failure_modes}
+    if spec.funnel and all("funnel" in r for r in rows):  # how far the trials got (resumed rows may predate it)
+        summary["funnel"] = {m.name: sum(r["funnel"].get(m.name) is not None for r in rows) for m in spec.funnel}
     return summary
 
 
@@ -183,7 +187,7 @@ def pool_train_seeds(per_seed):
               "failures_by_phase_reached": _sum_counts(r.get("failures_by_phase_reached", {}) for r in rows),
               "per_seed": [{"train_seed": s, "successes": r["successes"], "trials": r["trials"]}
                            for s, r in zip(seeds, rows)]}
-    for key in ("failure_modes",):
+    for key in ("failure_modes", "funnel"):
         if all(key in r for r in rows):
             pooled[key] = _sum_counts(r[key] for r in rows)
     if all("successes_at_end" in r for r in rows):

@@ -16,6 +16,7 @@ paper, prints the rate alone.
 
 import csv
 import io
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from phaforce_bench.reporting import paper_results
 from phaforce_bench.reporting.summary import (SUMMARY_GLOB, RecordError, check_versions, pool_train_seeds,
                                               read_summary, read_trials, seed_order, seed_rates, train_seed,
                                               trials_path)
-from phaforce_bench.lib.stats import mcnemar_exact, wilson_interval
+from phaforce_bench.lib.stats import kendall_tau_b, mcnemar_exact, wilson_interval
 
 TASKS = paper_results.TASK_COLUMNS
 TASK_LABELS = {"charger": "Charger", "usb": "USB", "drawer": "Drawer", "wipe-id": "Wipe-ID", "wipe-ood": "Wipe-OOD"}
@@ -281,14 +282,81 @@ def ablation_table(summaries, profile=None):
     return table
 
 
-def _declared_order(task, modes):
-    """`modes` in the order the task declares them (TaskSpec.failure_modes), then any others by name."""
+def _task_spec(task):
+    """The registered TaskSpec called `task`, or None: a record outlives its task's registration."""
     from phaforce_bench.core.registry import get_task
 
     try:
-        declared = [m for m in get_task(task).failure_modes if m in modes]
-    except ValueError:  # a task this process does not know: the records' names, sorted
-        declared = []
+        return get_task(task)
+    except ValueError:
+        return None
+
+
+def funnel_tables(summaries, profile=None):
+    """One table per task whose records hold a funnel (TaskSpec.funnel): per method, the trials (pooled over its
+    training seeds) that reached each milestone, in the task's order, then the successes (the condition held
+    0.5 s). Where a method's trials stop is where its counts drop."""
+    by_method = _by_method(summaries, profile)
+    tables = []
+    for task in [t for t in TASKS] + sorted({t for r in by_method.values() for t in r} - set(TASKS)):
+        methods = [m for m in all_rows(by_method) if "funnel" in by_method[m].get(task, {})]
+        if not methods:
+            continue
+        seeded = has_seeds({m: by_method[m] for m in methods}, (task,))
+        spec, recorded = _task_spec(task), {k for m in methods for k in by_method[m][task]["funnel"]}
+        declared = [m.name for m in spec.funnel if m.name in recorded] if spec else []
+        stages = declared + sorted(recorded - set(declared))
+        described = {m.name: m.description for m in spec.funnel} if spec else {}
+        table = Table(f"funnel_{task}", f"{TASK_LABELS.get(task, task)}: how far the trials got, trials (over the "
+                      f"training seeds) that reached each milestone at some step, then the successes (held 0.5 s). "
+                      + "; ".join(f"{k.replace('_', ' ')}: {described[k]}" for k in stages if described.get(k)) + ".",
+                      ["Method", "Trials"] + [k.replace("_", " ") for k in stages] + ["Success"],
+                      csv_columns=["method", "trials", *stages, "successes"])
+        for method in methods:
+            results = by_method[method][task]
+            counts = [results["funnel"].get(k) for k in stages]
+            values = {"method": method, "trials": results["trials"], **dict(zip(stages, counts)),
+                      "successes": results["successes"]}
+            table.add([row_label(method, {task: results}, (task,), seeded), str(results["trials"])]
+                      + [MISSING if c is None else str(c) for c in counts] + [str(results["successes"])], values)
+        tables.append(table)
+    return tables
+
+
+def rank_agreement_table(summaries, profile=None):
+    """Kendall's tau-b between this benchmark's success rates and the paper's (Table "main",
+    paper_results.MAIN) over the methods both evaluated: per task, and overall between the methods' average success
+    rates over the tasks all of them were evaluated on (the main table's Avg where that is every task). Whether the
+    simulation orders the methods as the real robot did; "-" with fewer than two methods."""
+    by_method = _by_method(summaries, profile)
+    methods = [m for m in table_rows(by_method, "main") if m in paper_results.MAIN]
+    ours = {m: {t: _sr(r)[2]["sr"] for t, r in by_method[m].items() if t in TASKS} for m in methods}
+    common = [t for t in TASKS if all(t in ours[m] for m in methods)] if methods else []
+    table = Table("rank_agreement", "Rank agreement with the paper: Kendall's tau-b between this benchmark's success "
+                  "rates (each cell's mean over its training seeds) and the paper's, over the methods both evaluated; "
+                  "overall: their average success rates over the tasks all of them have (1 the same order, -1 "
+                  "reversed).", ["Task", "Methods", "Kendall tau-b"], csv_columns=["task", "methods", "tau_b", "tasks"])
+    rows = [(TASK_LABELS[t], t, [(ours[m][t], paper_results.MAIN[m][t]) for m in methods if t in ours[m]])
+            for t in TASKS]
+    rows.append(("Overall", "overall", [(sum(ours[m][t] for t in common) / len(common),
+                                         sum(paper_results.MAIN[m][t] for t in common) / len(common))
+                                        for m in methods] if common else []))
+    for label, key, pairs in rows:
+        tau = kendall_tau_b([p[0] for p in pairs], [p[1] for p in pairs]) if len(pairs) >= 2 else float("nan")
+        tau = None if math.isnan(tau) else tau
+        if key == "overall" and len(common) < len(TASKS):
+            label = f"Overall ({', '.join(TASK_LABELS[t] for t in common)})"
+        table.add([label, str(len(pairs)), MISSING if tau is None else f"{tau:+.2f}"],
+                  {"task": key, "methods": len(pairs), "tau_b": tau,
+                   "tasks": " ".join(common) if key == "overall" else key})
+    return table
+
+
+def _declared_order(task, modes):
+    """`modes` in the order the task declares them (TaskSpec.failure_modes), then any others by name (all by name
+    for a task this process does not know)."""
+    spec = _task_spec(task)
+    declared = [m for m in spec.failure_modes if m in modes] if spec else []
     return declared + sorted(set(modes) - set(declared))
 
 
@@ -525,18 +593,21 @@ def without_empty_rows(table):
 def all_tables(summaries, profile=None, outcomes=None):
     """(ours, the paper's): the simulation's tables that hold a measurement, and the paper's, in the paper's
     order (the main table always; rows of methods not evaluated are left out); then PhaForce's variants on every
-    task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step and, with `outcomes` (load_outcomes), PhaForce's paired
-    comparisons. A `profile` none of the summaries has is an error naming those they have."""
+    task they were evaluated on, the failure modes, the plug-in trials seated at the end and at any step, each task's
+    funnel and, with `outcomes` (load_outcomes), PhaForce's paired comparisons; the rank agreement with the paper
+    sits under the main table. A `profile` none of the summaries has is an error naming those they have."""
     present = sorted({p for _, p in summaries})
     if profile is not None and profile not in present:
         raise RecordError(f"no summaries of profile {profile!r}: the records hold {present}")
     variants = main_table(summaries, profile, methods=table_rows(_by_method(summaries, profile), "ablation"),
                           name="variants",
                           what="PhaForce and its variants: success rate (%) per task")
-    ours = [main_table(summaries, profile)]
+    ranks = rank_agreement_table(summaries, profile)
+    ours = [main_table(summaries, profile)] + ([ranks] if any(v["tau_b"] is not None for v in ranks.values) else [])
     ours += [t for t in (wiping_table(summaries, "wipe-id", profile), wiping_table(summaries, "wipe-ood", profile),
                          ablation_table(summaries, profile), variants, failure_mode_table(summaries, profile=profile),
-                         seated_table(summaries, profile=profile), paired_table(outcomes, profile) if outcomes else None)
+                         seated_table(summaries, profile=profile), *funnel_tables(summaries, profile),
+                         paired_table(outcomes, profile) if outcomes else None)
              if t is not None and has_numbers(t)]
     ours = [without_empty_rows(t) for t in ours]
     paper = [paper_main_table(), paper_wiping_table("wipe-id"), paper_wiping_table("wipe-ood"), paper_ablation_table()]

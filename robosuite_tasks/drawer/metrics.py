@@ -21,3 +21,11 @@ def drawer_metrics(evaluations, phase):
         "max_pull_lateral_force": float(lateral[pull].max()) if pull.any() else 0.0,
         "jammed": float(jammed[pull].any()),
     }
+
+
+# The funnel (TaskSpec.funnel), as (name, evaluate() dict -> bool, description): where a drawer trial stops.
+DRAWER_FUNNEL = (
+    ("grasped", lambda e: e["handle_grasped"], "the fingers closed on the bar"),
+    ("unlocked", lambda e: e["unlocked"], "the detent broken (4 mm of travel)"),
+    ("pulled", lambda e: bool(e["success"]), "15 cm open (the success condition, before its 0.5 s hold)"),
+)

@@ -5,10 +5,10 @@ x, y, roll, pitch are orthogonal to the pull, where yielding relieves binding. T
 and the validity check are named by reference, imported when used.
 """
 
-from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, comply_teacher
+from phaforce_bench.lib.spec import Milestone, Phase, TaskSpec, ValidityCheck, comply_teacher
 from robosuite_tasks.drawer.constants import HORIZON, OPEN_WIDTH, PULL_SUBSPACE, STIFF_PULL_LABEL, UNLOCK_SUBSPACE
 from robosuite_tasks.drawer.labels import label_drawer
-from robosuite_tasks.drawer.metrics import DRAWER_METRICS, drawer_metrics
+from robosuite_tasks.drawer.metrics import DRAWER_FUNNEL, DRAWER_METRICS, drawer_metrics
 
 DRAWER = TaskSpec(
     name="drawer",
@@ -27,6 +27,7 @@ DRAWER = TaskSpec(
     gripper_held_below=0.027,
     metrics=DRAWER_METRICS,
     episode_metrics=drawer_metrics,
+    funnel=tuple(Milestone(*m) for m in DRAWER_FUNNEL),
     gym_id="DrawerOpening-v0",
     # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
     # headroom). Versions 1 and 2 scored the state at the horizon.

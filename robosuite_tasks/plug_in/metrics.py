@@ -56,3 +56,18 @@ def plug_in_failure_mode(evaluations, phases):
     if last["lateral_error"] <= ENTRANCE_RADIUS:
         return "stagnation"
     return "other"
+
+
+AT_SOCKET_HEIGHT = 0.005  # m: the pin tip at most this far above the entrance plane, over the hole: at the socket
+
+
+# The funnel (TaskSpec.funnel), as (name, evaluate() dict -> bool, description): where a plug-in trial stops.
+PLUG_IN_FUNNEL = (
+    ("at_socket", lambda e: e["lateral_error"] <= ENTRANCE_RADIUS and e["insertion_depth"] >= -AT_SOCKET_HEIGHT,
+     f"the pin tip within {ENTRANCE_RADIUS * 1000:g} mm of the hole axis and {AT_SOCKET_HEIGHT * 1000:g} mm of "
+     "the entrance"),
+    ("entered", lambda e: e["insertion_depth"] >= IN_HOLE_FRACTION * e["full_depth"] and not e["pin_in_wall"],
+     f"the pin {IN_HOLE_FRACTION:.0%} of its length into the hole"),
+    ("seated", lambda e: bool(e["success"]), "seated within 1 mm and 3 deg (the success condition, before its "
+     "0.5 s hold)"),
+)

@@ -8,7 +8,7 @@ about the axis. The env, the expert and the validity check are named by referenc
 
 from dataclasses import replace
 
-from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
+from phaforce_bench.lib.spec import Milestone, Phase, TaskSpec, ValidityCheck, comply_teacher, force_tracking_teacher
 from robosuite_tasks.plug_in.constants import (
     BLIND_INSERTION_LABEL,
     GRIP_COMMAND_WIDTH,
@@ -19,8 +19,8 @@ from robosuite_tasks.plug_in.constants import (
     USB_HORIZON,
 )
 from robosuite_tasks.plug_in.labels import label_plug_in
-from robosuite_tasks.plug_in.metrics import (PLUG_IN_FAILURE_MODES, PLUG_IN_METRICS, plug_in_failure_mode,
-                                             plug_in_metrics)
+from robosuite_tasks.plug_in.metrics import (PLUG_IN_FAILURE_MODES, PLUG_IN_FUNNEL, PLUG_IN_METRICS,
+                                             plug_in_failure_mode, plug_in_metrics)
 
 PLUG_IN_PHASES = (
     Phase("approach"),
@@ -43,6 +43,7 @@ CHARGER = TaskSpec(
     episode_metrics=plug_in_metrics,
     failure_modes=PLUG_IN_FAILURE_MODES,
     failure_mode=plug_in_failure_mode,
+    funnel=tuple(Milestone(*m) for m in PLUG_IN_FUNNEL),
     gym_id="ChargerPlugIn-v0",
     # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
     # headroom). Versions 1 and 2 scored the state at the horizon.

@@ -58,3 +58,25 @@ def wiping_series(evaluations, phase_labels):
     """Per-step values kept as histograms (WIPING_HISTOGRAMS' bins): F_n over the steps labelled `wiping`."""
     force = np.array([e["normal_force"] for e in evaluations], dtype=np.float64)
     return {"normal_force": force[np.asarray(phase_labels) == PHASES.index("wiping")]}
+
+
+PRESSED_FORCE = 3.0  # N: F_n above this presses the board (the funnel's "pressed"; the labeller's contact is lower)
+TOUCH_FORCE = 0.5  # N: any sponge-board contact
+
+
+def _held_on_board(e):
+    return e["sponge_grasped"] and e["in_wiping_region"] and e["normal_force"] > TOUCH_FORCE
+
+
+# The funnel (TaskSpec.funnel), as (name, evaluate() dict -> bool, description): where a wiping trial stops.
+WIPING_FUNNEL = (
+    ("grasped", lambda e: e["sponge_grasped"], "both pads on the sponge"),
+    ("on_board", _held_on_board, f"the held sponge touching the marked region (F_n > {TOUCH_FORCE:g} N)"),
+    ("pressed", lambda e: e["sponge_grasped"] and e["normal_force"] > PRESSED_FORCE,
+     f"the held sponge pressing the board (F_n > {PRESSED_FORCE:g} N)"),
+    ("erased_half", lambda e: e["erased_fraction"] >= SUCCESS_ERASED_FRACTION,
+     f"{SUCCESS_ERASED_FRACTION:.0%} of the cells erased"),
+    ("erased_95", lambda e: e["erased_fraction"] >= FULL_WIPE_FRACTION, f"{FULL_WIPE_FRACTION:.0%} erased"),
+    ("lifted_holding", lambda e: bool(e["success"]), "half erased and the sponge lifted clear, still held "
+     "(the success condition, before its 0.5 s hold)"),
+)

@@ -9,10 +9,11 @@ reference, imported when used.
 
 from dataclasses import replace
 
-from phaforce_bench.lib.spec import Phase, TaskSpec, ValidityCheck, force_tracking_teacher
+from phaforce_bench.lib.spec import Milestone, Phase, TaskSpec, ValidityCheck, force_tracking_teacher
 from robosuite_tasks.wiping.constants import CLOSED_WIDTH, HORIZON, OOD_BOARD_RAISE, OPEN_WIDTH, WIPING_FZ_TARGET
 from robosuite_tasks.wiping.labels import label_wiping
-from robosuite_tasks.wiping.metrics import WIPING_HISTOGRAMS, WIPING_METRICS, wiping_metrics, wiping_series
+from robosuite_tasks.wiping.metrics import (WIPING_FUNNEL, WIPING_HISTOGRAMS, WIPING_METRICS, wiping_metrics,
+                                            wiping_series)
 
 WIPING_PHASES = (
     Phase("pick"),
@@ -35,6 +36,7 @@ WIPE_ID = TaskSpec(
     episode_metrics=wiping_metrics,
     histograms=WIPING_HISTOGRAMS,
     episode_series=wiping_series,
+    funnel=tuple(Milestone(*m) for m in WIPING_FUNNEL),
     gym_id="Wiping-v0",
     # 2: the state observation gained erased_fraction and lost the board's height (issue 9). 3: evaluation protocol
     # v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with headroom).
