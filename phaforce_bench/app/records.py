@@ -37,7 +37,7 @@ def file_sha256(path):
 def config_hash(config):
     """SHA-256 (first 16 hex digits) of the training recipe, the config's canonical JSON less its seed: trainings that
     differ only in their seed are one recipe's training seeds (one leaderboard row, pooled in the tables)."""
-    recipe = {k: v for k, v in config.to_dict().items() if k != "seed"}
+    recipe = {k: v for k, v in config.recipe_dict().items() if k != "seed"}
     text = json.dumps(recipe, sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

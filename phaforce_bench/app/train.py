@@ -92,7 +92,8 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     kw = dict(task=demo_spec, obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
               horizon=config.horizon, wrench_window=config.wrench_window, gripper_obs=config.gripper_obs,
               gripper_levels=levels, **cls.dataset_options(config))
-    train_data = SequenceDataset(data, demos=train_demos, **kw)
+    # the augmentation trains; the validation loss reads the demonstrations as they are
+    train_data = SequenceDataset(data, demos=train_demos, height_jitter=config.height_jitter, **kw)
     val_data = SequenceDataset(data, demos=val_demos, **kw) if val_demos else None
     # The initial weights come from config.seed: torch seeds its default generator randomly at start-up,
     # so without this two runs of the same command trained different networks.

@@ -147,6 +147,9 @@ def split_demos(path, val_fraction=0.1, seed=0):
     return ([n for i, n in enumerate(names) if i not in val], [n for i, n in enumerate(names) if i in val])
 
 
+Z = 2  # the height's index in s_t and in an action: TCP position (x, y, z) first
+
+
 def _window_index(length, offsets):
     """(T, len(offsets)) step indices t + offset, clamped to the episode [0, T-1]."""
     return np.clip(np.arange(length)[:, None] + np.asarray(offsets)[None, :], 0, length - 1)
@@ -161,7 +164,8 @@ class SequenceDataset(torch.utils.data.Dataset):
 
     def __init__(self, path, task=None, obs_mode="state", cameras=DEFAULT_CAMERAS, n_obs_steps=2, horizon=16,
                  wrench_window=36, contact_future_window=CONTACT_FUTURE_WINDOW, phase_offset=PHASE_OFFSET,
-                 demos=None, fields=None, gripper_obs="width", gripper_levels=None, action_history=ACTION_HISTORY):
+                 demos=None, fields=None, gripper_obs="width", gripper_levels=None, action_history=ACTION_HISTORY,
+                 height_jitter=0.0):
         _check_obs_mode(obs_mode, cameras)
         fields = tuple(OPTIONAL_FIELDS) if fields is None else tuple(fields)
         unknown = sorted(set(fields) - set(OPTIONAL_FIELDS))
@@ -182,6 +186,11 @@ class SequenceDataset(torch.utils.data.Dataset):
         self.n_obs_steps, self.horizon, self.wrench_window = n_obs_steps, horizon, wrench_window
         self.contact_future_window, self.phase_offset = contact_future_window, phase_offset  # K_f, delta
         self.action_history = action_history  # n_hist
+        if not 0.0 <= height_jitter <= 0.1:
+            raise ValueError(f"height_jitter={height_jitter!r}: expected a height in [0, 0.1] m")
+        if height_jitter and obs_mode != "state":
+            raise ValueError(f"height_jitter={height_jitter!r} shifts state heights, not images: obs_mode='state' only")
+        self.height_jitter = float(height_jitter)  # PolicyConfig.height_jitter: U(-h, h) per sample, m
 
         self.metadata = read_metadata(self.path)
         self.task = self._resolve_task(task)
@@ -327,7 +336,27 @@ class SequenceDataset(torch.utils.data.Dataset):
             sample["teacher_targets"] = t(self._teacher_targets[i])
         if "action_history" in self.fields:
             sample["action_history"] = t(self._action[self._history_index[i]])
+        if self.height_jitter:
+            self._shift_heights(sample)
         return sample
+
+    def _shift_heights(self, sample):
+        """Every absolute height of one sample raised by one offset from U(-h, h) (PolicyConfig.height_jitter): the
+        TCP's z in s_t (proprio[..., 2]) and in the absolute action targets (action[..., 2], action_history), and
+        the task's object heights (TaskSpec.object_height_dims of object_state). Forces, labels and everything
+        relative stay as they are. Drawn from torch's generator, which training seeds and resumes."""
+        offset = float((torch.rand(()) * 2 - 1) * self.height_jitter)
+        obs = sample["obs"]
+        obs["proprio"] = obs["proprio"].clone()
+        obs["proprio"][..., Z] += offset
+        dims = list(self.task.object_height_dims) if self.task is not None else []
+        if dims and "object_state" in obs:
+            obs["object_state"] = obs["object_state"].clone()
+            obs["object_state"][..., dims] += offset
+        for key in ("action", "action_history"):
+            if key in sample:
+                sample[key] = sample[key].clone()
+                sample[key][..., Z] += offset
 
     def shapes(self):
         """Per-step observation shapes for Policy(config, shapes)."""

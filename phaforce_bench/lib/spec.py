@@ -239,6 +239,8 @@ class TaskSpec:
         gripper_held_below: measured gripper width (m) below which the gripper reads as holding the task's
             object (a policy with gripper_obs="binary" sees only that bit); between the widths measured
             holding and open in the demonstrations. 0: not declared.
+        object_height_dims: indices of object_state holding world-frame heights (e.g. the sponge's z), which
+            PolicyConfig.height_jitter shifts with the TCP's.
         funnel: Milestones in execution order (grasped, reached, ... the success condition); each trial's record
             keeps the first step each held at, and `tables` shows how many trials got how far. Adding or changing
             one changes no result, so it is not a version.
@@ -264,6 +266,7 @@ class TaskSpec:
     version: str = "1"
     gripper_levels: tuple = ()
     gripper_held_below: float = 0.0
+    object_height_dims: tuple = ()
     funnel: tuple = ()
 
     @property

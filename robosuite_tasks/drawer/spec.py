@@ -28,6 +28,7 @@ DRAWER = TaskSpec(
     metrics=DRAWER_METRICS,
     episode_metrics=drawer_metrics,
     funnel=tuple(Milestone(*m) for m in DRAWER_FUNNEL),
+    object_height_dims=(2,),  # the handle's z
     gym_id="DrawerOpening-v0",
     # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
     # headroom). Versions 1 and 2 scored the state at the horizon.

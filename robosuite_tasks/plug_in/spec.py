@@ -44,6 +44,7 @@ CHARGER = TaskSpec(
     failure_modes=PLUG_IN_FAILURE_MODES,
     failure_mode=plug_in_failure_mode,
     funnel=tuple(Milestone(*m) for m in PLUG_IN_FUNNEL),
+    object_height_dims=(2,),  # the socket entrance's z
     gym_id="ChargerPlugIn-v0",
     # 3: evaluation protocol v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with
     # headroom). Versions 1 and 2 scored the state at the horizon.

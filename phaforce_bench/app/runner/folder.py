@@ -197,7 +197,10 @@ def _check_train_job(job, profile):
     overrides = {"obs_mode": _option(job, "--obs")}
     if "--seed" in job.argv:  # a training seed other than the profile's
         overrides["seed"] = int(_option(job, "--seed"))
-    planned = json.loads(json.dumps(resolved_config(job.method, _option(job, "--profile"), overrides).to_dict()))
+    config = resolved_config(job.method, _option(job, "--profile"), overrides)
+    planned = json.loads(json.dumps(config.to_dict()))
+    # a field added later (PolicyConfig.recipe_dict), missing from a config recorded before it: its default then
+    recorded = {**{k: planned[k] for k in planned if k not in config.recipe_dict()}, **recorded}
     differ = sorted(k for k in set(planned) | set(recorded) if recorded.get(k) != planned.get(k))  # lists as JSON's
     if differ:
         _refuse(path, f"{differ[0]} =", recorded.get(differ[0]), planned.get(differ[0]))

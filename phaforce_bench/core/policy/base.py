@@ -27,6 +27,11 @@ from torch import nn
 from phaforce_bench.lib.constants import GRIPPER_OBS, POLICY_ACTION_DIM, WRENCH_WINDOW, proprio_dim
 
 
+# Field metadata of a config field added after records existed: at its default (the behaviour before it) it is
+# left out of the recipe (recipe_dict), so a training recorded before it and one after are the same recipe.
+ADDED_LATER = {"added_later": True}
+
+
 @dataclass
 class PolicyConfig:
     """Paper defaults (Sec. IV-C); a profile overrides a few of them (see PROFILES)."""
@@ -62,6 +67,11 @@ class PolicyConfig:
     checkpoint_every: int = 1000
     keep_checkpoints: tuple = ()  # steps at which policy.pt is also kept as policy_step<N>.pt (learning curves)
     seed: int = 0
+    # World-height augmentation (a recipe beyond the paper, m; 0 = none, the paper's): each training sample's
+    # absolute heights (the TCP's in s_t and in the action targets, the task's object heights,
+    # TaskSpec.object_height_dims) shift by one offset drawn from U(-h, h), as if the scene stood that much higher,
+    # so no learned cue can read contact from the absolute height (the demonstrations hold the board's fixed).
+    height_jitter: float = field(default=0.0, metadata=ADDED_LATER)
     # Method-specific profile overrides, merged over PROFILES by apply_profile (a subclass sets its own).
     profiles: ClassVar[dict] = {}
 
@@ -70,9 +80,20 @@ class PolicyConfig:
                               ("gripper_command", ("width", "levels"))):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")
+        if not 0.0 <= self.height_jitter <= 0.1:
+            raise ValueError(f"height_jitter={self.height_jitter!r}: expected a height in [0, 0.1] m")
+        if self.height_jitter and self.obs_mode != "state":
+            raise ValueError(f"height_jitter={self.height_jitter!r} shifts state heights; obs_mode={self.obs_mode!r} "
+                             f"sees the scene in images, which it cannot shift: use obs_mode='state' or 0")
 
     def to_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def recipe_dict(self):
+        """to_dict() less the fields added later (ADDED_LATER) that hold their default: what a recipe's hash and a
+        results folder's check compare, so configs recorded before such a field and after it agree."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if not (f.metadata.get("added_later") and getattr(self, f.name) == f.default)}
 
     @classmethod
     def from_dict(cls, data):
