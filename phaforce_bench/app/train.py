@@ -49,13 +49,16 @@ def check_overrides(config_class, overrides):
                                      f"(default {list(default)}), got {item!r}")
 
 
-def resolved_config(method, profile, overrides=None):
-    """The config `method` trains with under `profile` and the overrides (--set, --obs, --seed), checked
-    (check_overrides): what a training run's config.json records."""
+def resolved_config(method, profile, overrides=None, task=None):
+    """The config `method` trains with under `profile` for `task` (a task name or TaskSpec: the profile's overrides
+    for its demonstration task, TASK_PROFILES) and the overrides (--set, --obs, --seed), checked (check_overrides):
+    what a training run's config.json records."""
     from phaforce_bench.core.policy import apply_profile
-    from phaforce_bench.core.registry import method_class
+    from phaforce_bench.core.registry import get_task, method_class
+    from phaforce_bench.lib.spec import TaskSpec
 
-    config = apply_profile(method_class(method).config_class(), profile)
+    demo_task = None if task is None else (task if isinstance(task, TaskSpec) else get_task(task)).demo_task
+    config = apply_profile(method_class(method).config_class(), profile, demo_task)
     if overrides:
         check_overrides(type(config), overrides)
         config = type(config).from_dict({**config.to_dict(), **overrides})
@@ -78,10 +81,10 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     from phaforce_bench.lib.spec import TaskSpec
 
     cls = method_class(method)
-    config = resolved_config(method, profile, overrides)
     task = read_metadata(data)["task"] if task is None else task
     spec = task if isinstance(task, TaskSpec) else get_task(task)
     demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)
+    config = resolved_config(method, profile, overrides, task=demo_spec)
     train_demos, val_demos = split_demos(data, val_fraction=0.1, seed=config.seed)
     levels = None
     if config.gripper_command == "levels":

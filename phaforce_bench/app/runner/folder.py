@@ -197,7 +197,7 @@ def _check_train_job(job, profile):
     overrides = {"obs_mode": _option(job, "--obs")}
     if "--seed" in job.argv:  # a training seed other than the profile's
         overrides["seed"] = int(_option(job, "--seed"))
-    config = resolved_config(job.method, _option(job, "--profile"), overrides)
+    config = resolved_config(job.method, _option(job, "--profile"), overrides, task=_option(job, "--task"))
     planned = json.loads(json.dumps(config.to_dict()))
     # a field added later (PolicyConfig.recipe_dict), missing from a config recorded before it: its default then
     recorded = {**{k: planned[k] for k in planned if k not in config.recipe_dict()}, **recorded}

@@ -128,12 +128,19 @@ PROFILES = {
 }
 
 
-def apply_profile(config, profile):
-    """`config` with the overrides of `profile` (shared, then the config class's own); a clear error
-    for an unknown profile name."""
+# A profile's overrides for the policies of one task, by the task whose demonstrations train them (TaskSpec.demo_task:
+# Wipe-OOD's policy is Wipe-ID's): shared fields only, the same for every method, so the comparison stays fair.
+TASK_PROFILES = {}
+
+
+def apply_profile(config, profile, task=None):
+    """`config` with the overrides of `profile` (shared, then the config class's own, then the profile's for the
+    training task `task`, TASK_PROFILES); a clear error for an unknown profile name."""
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}: expected one of {sorted(PROFILES)}")
-    return replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
+    config = replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
+    for_task = TASK_PROFILES.get(profile, {}).get(task, {})
+    return replace(config, **for_task) if for_task else config
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
-"""The world-height augmentation (PolicyConfig.height_jitter, a recipe beyond the paper): one offset per sample on
-every absolute height, nothing else touched, none at 0, and configs recorded before the field still one recipe."""
+"""Training recipes beyond the paper's defaults: the world-height augmentation (PolicyConfig.height_jitter: one offset
+per sample on every absolute height, nothing else touched, none at 0, configs recorded before the field still one
+recipe) and a profile's overrides for one task's trainings (TASK_PROFILES), the same for every method."""
 
 import json
 from dataclasses import replace
@@ -86,3 +87,28 @@ def test_a_config_recorded_before_the_field_is_the_same_recipe_and_a_jittered_on
     (run / "config.json").write_text(json.dumps({**before, "height_jitter": 0.04}))
     with pytest.raises(ValueError, match=r"dp_charger/config.json: height_jitter = 0.04, this run's plan has 0.0"):
         check_results_folder(tmp_path, profile, jobs)
+
+
+def test_a_profiles_overrides_for_one_task_reach_every_methods_training_on_it_and_the_folder_check(monkeypatch,
+                                                                                                  tmp_path):
+    from phaforce_bench.app.runner.folder import check_results_folder
+    from phaforce_bench.app.runner.plan import plan_jobs, resolve_profile
+    from phaforce_bench.app.train import resolved_config
+    from phaforce_bench.core.policy import base
+
+    monkeypatch.setitem(base.TASK_PROFILES, "cpu", {"wipe-id": {"train_steps": 12000, "height_jitter": 0.03}})
+    for method in ("dp", "phaforce"):
+        wiping = resolved_config(method, "cpu", task="wipe-id")
+        assert (wiping.train_steps, wiping.height_jitter) == (12000, 0.03)
+        assert resolved_config(method, "cpu", task="wipe-ood").train_steps == 12000  # trained on Wipe-ID's data
+        assert resolved_config(method, "cpu", task="charger").train_steps == 6000  # other tasks: the profile's
+    profile = resolve_profile("cpu", tasks=["wipe-id"], methods=["dp"])
+    (job,) = [j for j in plan_jobs(profile, tmp_path) if j.kind == "train" and "--seed" not in j.argv]
+    job.done.parent.mkdir(parents=True)
+    job.done.touch()
+    plain = json.loads(json.dumps(resolved_config("dp", "cpu").to_dict()))
+    (job.done.parent / "config.json").write_text(json.dumps(plain))
+    with pytest.raises(ValueError, match=r"dp_wipe-id/config.json: height_jitter = 0.0, this run's plan has 0.03"):
+        check_results_folder(tmp_path, profile, [job])  # trained before the task's recipe: not skipped as done
+    (job.done.parent / "config.json").write_text(json.dumps({**plain, "train_steps": 12000, "height_jitter": 0.03}))
+    check_results_folder(tmp_path, profile, [job])
