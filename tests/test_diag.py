@@ -251,3 +251,31 @@ def test_pb_isolation_table_reads_the_records_and_marks_missing_ones(tmp_path, c
     assert lines[2] == "| learned | learned (PhaForce) | 10/20 |"
     assert lines[3] == "| learned | uniform | - |"
     assert cli(["diag", "pb-isolation", "--table", "usb", "--task", "usb"]) == 2
+
+
+def test_teacher_gains_replays_the_demonstrations_with_the_teachers_scaled_and_zero_gain_is_refused(tmp_path, capsys):
+    """On table-press (press at 10 N; the teacher tracks F_z* = -10 N): the scaled replays are scored like the
+    validity check's, one row per factor, and a factor that is not > 0 is named before any episode."""
+    from tests import tiny_task  # noqa: F401  (registers table-press)
+
+    rows = diag(tmp_path, "teacher-gains", "--task", "table-press", "--scales", "0.5,1", "--seeds", "0")
+    assert list(rows["results"]) == ["0.5", "1"]
+    for fig in rows["results"].values():
+        assert 0.0 <= fig["success_rate"] <= 1.0
+    assert "| x 0.5 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        cli(["diag", "teacher-gains", "--task", "table-press", "--scales", "0,1"])
+    assert "every factor must be a finite number > 0" in capsys.readouterr().err
+
+
+def test_a_scaled_teacher_is_the_teacher_times_the_factor_in_every_phase():
+    from phaforce_bench.core.registry import get_task
+    from phaforce_bench.core.teacher_replay import scaled_teachers
+
+    spec = get_task("wipe-ood")
+    half = scaled_teachers(spec, 0.5)
+    wrench = np.array([1.0, -2.0, -20.0, 0.1, 0.2, 0.3])
+    for p, q in zip(spec.phases, half.phases):
+        assert (p.teacher is None) == (q.teacher is None) and p.subspace == q.subspace
+        if p.teacher is not None:
+            np.testing.assert_allclose(q.teacher(wrench), 0.5 * p.teacher(wrench))

@@ -146,16 +146,44 @@ def shift_replay_figures(nominal_spec, shifted_spec, seeds, leak=DEFAULT_LEAK):
     Returns {"open_loop" | "teacher": {"success_rate": ..., <episode metric>: mean over seeds}}, the
     metrics computed over the phases labelled from each replay's own signals.
     """
+    return _replays(nominal_spec, seeds, shifted_spec, {
+        "open_loop": lambda env, demo, schedule, seed: replay_open_loop(env, shifted_spec, demo.actions, schedule,
+                                                                        seed=seed),
+        "teacher": lambda env, demo, schedule, seed: replay_with_teacher(env, shifted_spec, demo.actions, schedule,
+                                                                         seed=seed, leak=leak)})
+
+
+def scaled_teachers(spec, scale):
+    """`spec` with every phase's teacher delta_xi*_{t,k} multiplied by `scale` (the gains alpha times it)."""
+    from dataclasses import replace
+
+    def scaled(teacher):
+        return None if teacher is None else lambda wrench: scale * teacher(wrench)
+
+    return replace(spec, phases=tuple(replace(p, teacher=scaled(p.teacher)) for p in spec.phases))
+
+
+def teacher_gain_figures(nominal_spec, shifted_spec, seeds, scales, leak=DEFAULT_LEAK):
+    """{scale: figures}: the expert's demonstrations on `nominal_spec` replayed on `shifted_spec`'s env with its
+    teachers scaled by each of `scales` as the Fast corrector (scaled_teachers; 1 = the paper's gains), the
+    figures as shift_replay_figures' "teacher": how strong a correction this simulation's contact wants."""
+    return _replays(nominal_spec, seeds, shifted_spec, {
+        scale: (lambda env, demo, schedule, seed, s=scaled_teachers(shifted_spec, scale):
+                replay_with_teacher(env, s, demo.actions, schedule, seed=seed, leak=leak)) for scale in scales})
+
+
+def _replays(nominal_spec, seeds, shifted_spec, replays):
+    """{name: figures} of each replay(env, demo, schedule, seed) -> TeacherReplay in `replays`, run on
+    `shifted_spec`'s env after the expert's demonstration on `nominal_spec`'s, for every seed."""
     from phaforce_bench.core.rollout import rollout_expert
 
     nominal_env, shifted_env = nominal_spec.make_env("state"), shifted_spec.make_env("state")
-    runs = {"open_loop": [], "teacher": []}
+    runs = {name: [] for name in replays}
     for seed in seeds:
         demo = rollout_expert(nominal_env, nominal_spec, seed, record_images=False)
         schedule = nominal_spec.labeller(demo.signals, demo.geometry)[1]
-        runs["open_loop"].append(replay_open_loop(shifted_env, shifted_spec, demo.actions, schedule, seed=seed).episode)
-        runs["teacher"].append(
-            replay_with_teacher(shifted_env, shifted_spec, demo.actions, schedule, seed=seed, leak=leak).episode)
+        for name, replay in replays.items():
+            runs[name].append(replay(shifted_env, demo, schedule, seed).episode)
     nominal_env.close()
     shifted_env.close()
     out = {}

@@ -26,6 +26,8 @@ DIAGNOSTICS = {
                                            "held, evaluated"),
     "horizons": ("horizons", "each task's expert episode lengths over the demonstration seeds against its horizon "
                              "and the headroom rule (>= 2x median, >= 1.3x longest)"),
+    "teacher-gains": ("teacher_gains", "the demonstrations replayed with the task's teachers as Fast at scaled gains: "
+                                       "how strong a correction this simulation's contact wants"),
     "pb-isolation": ("pb_isolation", "PhaForce's phase belief in the Slow gates vs the Fast route, composed from "
                                      "PhaForce and w/o PB"),
 }
