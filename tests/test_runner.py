@@ -362,3 +362,18 @@ def test_a_sweep_of_policies_since_retrained_is_left_out_of_the_report(tmp_path)
     record(tmp_path / "sweeps" / "socket_offset=0.006" / "eval_dp_charger.summary.json", "old", 3)
     (param, table), = sweep_tables(tmp_path, resolve_profile("quick"))
     assert param == "socket_offset" and table.header == ["Method", "socket_offset=0.003"]  # the old policy's point out
+
+
+def test_the_report_copies_the_configs_of_finished_trainings_only(tmp_path):
+    from phaforce_bench.app.runner.report import copy_configs
+
+    for run, finished in (("dp_usb", True), ("phaforce_usb_seed1", False)):
+        (tmp_path / "runs" / run).mkdir(parents=True)
+        (tmp_path / "runs" / run / "config.json").write_text(f'{{"run": "{run}"}}')
+        if finished:
+            (tmp_path / "runs" / run / "done").touch()
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "phaforce_usb_seed1.json").write_text("{}")  # copied while it was thought finished
+    copy_configs(tmp_path)
+    assert sorted(p.name for p in (tmp_path / "configs").iterdir()) == ["dp_usb.json"]
+    assert (tmp_path / "configs" / "dp_usb.json").read_text() == '{"run": "dp_usb"}'

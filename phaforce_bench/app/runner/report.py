@@ -79,9 +79,14 @@ def sweep_tables(out, profile):
 
 
 def copy_configs(out):
-    """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs beside the tables."""
+    """out/runs/<run>/config.json -> out/configs/<run>.json: the resolved training configs of the finished trainings
+    (their `done` marker) beside the tables; an unfinished one's is left out (and removed if copied before)."""
     for config in sorted(Path(out).glob("runs/*/config.json")):
-        atomic_write_text(Path(out) / "configs" / f"{config.parent.name}.json", config.read_text())
+        copy = Path(out) / "configs" / f"{config.parent.name}.json"
+        if (config.parent / "done").exists():
+            atomic_write_text(copy, config.read_text())
+        elif copy.exists():
+            copy.unlink()
 
 
 def write_report(out, profile):
