@@ -31,6 +31,7 @@ import h5py
 import numpy as np
 import torch
 
+from phaforce_bench.lib.checks import check_height_jitter
 from phaforce_bench.core.dataset import (
     DatasetError,
     demo_keys,
@@ -186,10 +187,7 @@ class SequenceDataset(torch.utils.data.Dataset):
         self.n_obs_steps, self.horizon, self.wrench_window = n_obs_steps, horizon, wrench_window
         self.contact_future_window, self.phase_offset = contact_future_window, phase_offset  # K_f, delta
         self.action_history = action_history  # n_hist
-        if not 0.0 <= height_jitter <= 0.1:
-            raise ValueError(f"height_jitter={height_jitter!r}: expected a height in [0, 0.1] m")
-        if height_jitter and obs_mode != "state":
-            raise ValueError(f"height_jitter={height_jitter!r} shifts state heights, not images: obs_mode='state' only")
+        check_height_jitter(height_jitter, obs_mode)
         self.height_jitter = float(height_jitter)  # PolicyConfig.height_jitter: U(-h, h) per sample, m
 
         self.metadata = read_metadata(self.path)
@@ -344,18 +342,16 @@ class SequenceDataset(torch.utils.data.Dataset):
         """Every absolute height of one sample raised by one offset from U(-h, h) (PolicyConfig.height_jitter): the
         TCP's z in s_t (proprio[..., 2]) and in the absolute action targets (action[..., 2], action_history), and
         the task's object heights (TaskSpec.object_height_dims of object_state). Forces, labels and everything
-        relative stay as they are. Drawn from torch's generator, which training seeds and resumes."""
+        relative stay as they are. Drawn from torch's generator, which training seeds and resumes. In place: every
+        tensor of a sample is a fresh copy (fancy indexing), none a view of the dataset's arrays."""
         offset = float((torch.rand(()) * 2 - 1) * self.height_jitter)
         obs = sample["obs"]
-        obs["proprio"] = obs["proprio"].clone()
         obs["proprio"][..., Z] += offset
         dims = list(self.task.object_height_dims) if self.task is not None else []
         if dims and "object_state" in obs:
-            obs["object_state"] = obs["object_state"].clone()
             obs["object_state"][..., dims] += offset
         for key in ("action", "action_history"):
             if key in sample:
-                sample[key] = sample[key].clone()
                 sample[key][..., Z] += offset
 
     def shapes(self):

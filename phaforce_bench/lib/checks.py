@@ -38,3 +38,12 @@ def check_int(name, value, lo=None, hi=None):
         bounds = f">= {lo}" if hi is None else f"<= {hi}" if lo is None else f"in [{lo}, {hi}]"
         raise ValueError(f"{name}={value!r}: expected an integer {bounds}")
     return v
+
+
+def check_height_jitter(height_jitter, obs_mode):
+    """Refuse a height jitter (PolicyConfig.height_jitter, m) outside [0, 0.1] or with image observations."""
+    if not 0.0 <= height_jitter <= 0.1:
+        raise ValueError(f"height_jitter={height_jitter!r}: expected a height in [0, 0.1] m")
+    if height_jitter and obs_mode != "state":
+        raise ValueError(f"height_jitter={height_jitter!r} shifts state heights; obs_mode={obs_mode!r} sees the "
+                         f"scene in images, which it cannot shift: use obs_mode='state' or 0")

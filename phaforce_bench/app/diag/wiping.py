@@ -2,8 +2,9 @@
 
 import numpy as np
 
+from phaforce_bench.core.data import Z  # the height in proprio (TCP position first); the sponge's too, in its state
+
 PRESSING_N = 3.0  # N: F_n above this is the sponge pressing the board (the erase threshold)
-Z = 2  # index of the height in proprio (TCP position first) and in the object state (sponge position first)
 
 
 def pressing(episode):

@@ -24,6 +24,7 @@ from typing import Any, ClassVar, Optional
 import numpy as np
 from torch import nn
 
+from phaforce_bench.lib.checks import check_height_jitter
 from phaforce_bench.lib.constants import GRIPPER_OBS, POLICY_ACTION_DIM, WRENCH_WINDOW, proprio_dim
 
 
@@ -80,11 +81,7 @@ class PolicyConfig:
                               ("gripper_command", ("width", "levels"))):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")
-        if not 0.0 <= self.height_jitter <= 0.1:
-            raise ValueError(f"height_jitter={self.height_jitter!r}: expected a height in [0, 0.1] m")
-        if self.height_jitter and self.obs_mode != "state":
-            raise ValueError(f"height_jitter={self.height_jitter!r} shifts state heights; obs_mode={self.obs_mode!r} "
-                             f"sees the scene in images, which it cannot shift: use obs_mode='state' or 0")
+        check_height_jitter(self.height_jitter, self.obs_mode)
 
     def to_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}
