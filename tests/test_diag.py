@@ -76,8 +76,31 @@ def test_trace_wipe_one_row_per_seed_with_milestones_inside_the_episode(wipe, tm
         for key in ("held_at", "pressed_at", "erased_50_at", "erased_95_at", "lifted_after_wiping_at"):
             assert -1 <= r[key] < HORIZON
         assert [s["t"] for s in r["trace"]] == [0, 24]  # once a second
+        assert all(0 < f < HORIZON for f in r["gripper_flips"])
+        assert all(0 < loss["t"] < HORIZON for loss in r["grip_losses"])
         assert all(0.0 <= s["erased"] <= 1.0 and s["F_n"] >= 0.0 for s in r["trace"])
     assert capsys.readouterr().out.count("board-frame TCP") == 4
+
+
+def test_grip_losses_are_releases_that_last():
+    from phaforce_bench.app.diag.wiping import grip_losses
+
+    held = np.array([0, 1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 0, 0], bool)
+    # step 3: out for one step; step 7: out for three; step 11: out for the episode's last two, a loss however long
+    assert grip_losses(held, lasting=1) == [3, 7, 11]
+    assert grip_losses(held, lasting=3) == [7, 11]
+    assert grip_losses(held, lasting=4) == [11]
+    assert grip_losses(np.ones(5, bool), lasting=1) == []
+
+
+def test_command_flips_split_at_the_levels_midpoint():
+    from phaforce_bench.app.diag.wiping import command_flips
+
+    levels = (0.08, 0.0)
+    # the expert's two flips: closes at the grasp, opens at the end; a width near the midpoint counts by its side
+    assert command_flips([0.08, 0.079, 0.0, 0.001, 0.0, 0.08], levels) == [2, 5]
+    assert command_flips([0.08, 0.041, 0.039, 0.041], levels) == [2, 3]
+    assert command_flips([0.0] * 4, levels) == []
 
 
 def test_trace_fast_one_row_per_board_height_and_seed(wipe, tmp_path):

@@ -1,4 +1,5 @@
-"""What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame."""
+"""What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame, the
+grip's losses and the gripper command's flips."""
 
 import numpy as np
 
@@ -17,6 +18,21 @@ def first(flags):
     """The first step where `flags` is true, or -1."""
     idx = np.flatnonzero(flags)
     return int(idx[0]) if len(idx) else -1
+
+
+def grip_losses(held, lasting):
+    """The steps at which a held object leaves the grip and stays out of it for at least `lasting` steps: `held`
+    (T,) bool goes from true to false there and is false for the next `lasting` steps (episode end included)."""
+    held = np.asarray(held, dtype=bool)
+    return [int(t) for t in np.flatnonzero(held[:-1] & ~held[1:]) + 1 if not held[t:t + lasting].any()]
+
+
+def command_flips(widths, levels):
+    """The steps at which the executed gripper command crosses between closed and open: the midpoint of the task's
+    gripper levels (TaskSpec.gripper_levels) splits the two. A policy whose samples hop between the two modes from
+    one chunk to the next flips many times where the expert flips twice (closes at the grasp, opens at the end)."""
+    closed = np.asarray(widths) < (min(levels) + max(levels)) / 2
+    return [int(t) for t in np.flatnonzero(closed[1:] != closed[:-1]) + 1]
 
 
 def board_frame(points, board_pos, board_yaw):
