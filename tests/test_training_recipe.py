@@ -112,3 +112,16 @@ def test_a_profiles_overrides_for_one_task_reach_every_methods_training_on_it_an
         check_results_folder(tmp_path, profile, [job])  # trained before the task's recipe: not skipped as done
     (job.done.parent / "config.json").write_text(json.dumps({**plain, "train_steps": 12000, "height_jitter": 0.03}))
     check_results_folder(tmp_path, profile, [job])
+
+
+def test_the_cpu_profile_trains_wiping_twice_as_long_for_every_method():
+    from phaforce_bench.app.train import resolved_config
+    from phaforce_bench.core.registry import method_names
+
+    for method in method_names():
+        wiping, charger = resolved_config(method, "cpu", task="wipe-ood"), resolved_config(method, "cpu", task="charger")
+        assert (wiping.train_steps, charger.train_steps) == (12000, 6000), method
+        assert 6000 in wiping.keep_checkpoints
+        # nothing else differs: the wiping recipe is the budget alone
+        assert {k for k, v in wiping.to_dict().items() if charger.to_dict()[k] != v} == {"train_steps",
+                                                                                         "keep_checkpoints"}
