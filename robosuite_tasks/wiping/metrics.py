@@ -3,6 +3,7 @@
 import numpy as np
 
 from robosuite_tasks.wiping.constants import (
+    ERASE_FORCE_THRESHOLD,
     FULL_WIPE_FRACTION,
     OVER_PRESSURE_FORCE,
     PHASES,
@@ -60,7 +61,7 @@ def wiping_series(evaluations, phase_labels):
     return {"normal_force": force[np.asarray(phase_labels) == PHASES.index("wiping")]}
 
 
-PRESSED_FORCE = 3.0  # N: F_n above this presses the board (the funnel's "pressed"; the labeller's contact is lower)
+PRESSED_FORCE = ERASE_FORCE_THRESHOLD  # N: pressing hard enough to erase (the funnel's "pressed"; the labeller's contact is lower)
 TOUCH_FORCE = 0.5  # N: any sponge-board contact
 
 

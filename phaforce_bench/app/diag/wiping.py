@@ -4,14 +4,13 @@ grip's losses and the gripper command's flips."""
 import numpy as np
 
 from phaforce_bench.core.data import Z  # the height in proprio (TCP position first); the sponge's too, in its state
-
-PRESSING_N = 3.0  # N: F_n above this is the sponge pressing the board (the erase threshold)
+from robosuite_tasks.wiping.metrics import PRESSED_FORCE  # N: the sponge pressing the board (the erase threshold)
 
 
 def pressing(episode):
     """(F_n (T,), the steps the sponge presses the board (T,) bool) of an episode."""
     force = np.array([e["normal_force"] for e in episode.evaluations])
-    return force, force > PRESSING_N
+    return force, force > PRESSED_FORCE
 
 
 def first(flags):
