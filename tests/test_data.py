@@ -300,3 +300,20 @@ def test_the_binary_gripper_observation_is_one_bit_holding_at_the_tasks_declared
             proprio_from_env(seen[0]["tcp_pose"], seen[0]["gripper_width"], gripper_obs="binary", held_below=bad)
     for name in ("drawer", "wipe-id", "wipe-ood", "charger", "usb"):  # every project task declares its threshold
         assert get_task(name).gripper_held_below > 0, name
+
+
+def test_the_grasp_window_bit_is_on_only_while_the_fingers_hold_an_object_of_the_tasks_size(recorded):
+    # "binary" reads a gripper closed on nothing (1 mm) as holding, which lets a close in mid-air feed itself back;
+    # the grasp window's bit goes off again once the fingers close past the object
+    path, _, seen = recorded
+    widths = np.array([[0.08], [0.064], [0.0495], [0.031], [0.029], [0.001]])
+    pose = np.tile(seen[0]["tcp_pose"], (6, 1))
+    s = proprio_from_env(pose, widths, gripper_obs="grasp_window", held_below=0.065, held_above=0.03)
+    np.testing.assert_array_equal(s[:, 9], [0.0, 1.0, 1.0, 1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(proprio_from_env(pose, widths, "binary", held_below=0.065)[:, 9],
+                                  [0.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    for bad in (0.0, 0.065, 0.08):
+        with pytest.raises(ValueError, match="gripper_held_above"):
+            proprio_from_env(pose, widths, gripper_obs="grasp_window", held_below=0.065, held_above=bad)
+    wipe = get_task("wipe-id")  # 20 mm under the sponge's 5 cm, the labeller's grasp tolerance
+    assert 0 < wipe.gripper_held_above < 0.0495 < wipe.gripper_held_below == get_task("wipe-ood").gripper_held_below

@@ -52,14 +52,18 @@ PHASE_OFFSET = 3  # delta, the paper's default
 ACTION_HISTORY = 4  # n_hist: steps of h_t^slow (the paper says "a short history"; 4 steps = one f_s period)
 
 
-def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=None):
-    """s_t = position + rot6d(quaternion) [+ width | + holding].  tcp_pose (..., 7), gripper_width (..., 1) ->
+def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=None, held_above=0.0):
+    """s_t = position + rot6d(quaternion) [+ width | + a bit].  tcp_pose (..., 7), gripper_width (..., 1) ->
     (..., 10) float32, (..., 9) with gripper_obs="none" (the planner does not see its own gripper), or
-    (..., 10) with gripper_obs="binary": 1.0 where the width is below `held_below` (m), else 0.0."""
+    (..., 10) with gripper_obs="binary": 1.0 where the width is below `held_below` (m), else 0.0, or with
+    gripper_obs="grasp_window": 1.0 where it is between `held_above` and `held_below`, else 0.0."""
     proprio_dim(gripper_obs)  # the one check of the name
-    if gripper_obs == "binary" and not (held_below and held_below > 0):
-        raise ValueError(f"gripper_obs='binary' needs the task's held-width threshold (TaskSpec.gripper_held_below, "
-                         f"m > 0); got {held_below!r}")
+    if gripper_obs in ("binary", "grasp_window") and not (held_below and held_below > 0):
+        raise ValueError(f"gripper_obs={gripper_obs!r} needs the task's held-width threshold (TaskSpec."
+                         f"gripper_held_below, m > 0); got {held_below!r}")
+    if gripper_obs == "grasp_window" and not (held_above and 0 < held_above < held_below):
+        raise ValueError(f"gripper_obs='grasp_window' needs the task's closed-past-the-object width (TaskSpec."
+                         f"gripper_held_above, 0 < m < gripper_held_below = {held_below!r}); got {held_above!r}")
     tcp_pose = np.asarray(tcp_pose, dtype=np.float64)
     width = np.asarray(gripper_width, dtype=np.float64)
     if tcp_pose.shape[-1] != 7:
@@ -68,6 +72,8 @@ def proprio_from_env(tcp_pose, gripper_width, gripper_obs="width", held_below=No
         width = width[..., None]  # a scalar width per step
     if gripper_obs == "binary":
         width = (width < held_below).astype(np.float64)
+    elif gripper_obs == "grasp_window":
+        width = ((width > held_above) & (width < held_below)).astype(np.float64)
     parts = [tcp_pose[..., :3], quat_to_rot6d(tcp_pose[..., 3:7])] + ([width] if gripper_obs != "none" else [])
     return np.concatenate(parts, -1).astype(np.float32)
 
@@ -92,7 +98,7 @@ def _check_obs_mode(obs_mode, cameras):
 
 
 def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, gripper_obs="width",
-                     held_below=None):
+                     held_below=None, held_above=0.0):
     """The dataset's "obs" dict from the last env observation dicts (oldest first), as numpy arrays.
 
     history: list of env obs dicts; fewer than n_obs_steps (episode start) -> the first is repeated,
@@ -121,7 +127,7 @@ def obs_from_history(history, obs_mode, cameras=DEFAULT_CAMERAS, n_obs_steps=2, 
         "wrench_hist": stack("wrench_hist", np.float32),
         "proprio": proprio_from_env(stack("tcp_pose", np.float64),
                                     np.stack([np.atleast_1d(obs["gripper_width"]) for obs in frames]), gripper_obs,
-                                    held_below),
+                                    held_below, held_above),
     }
     if obs_mode == "state":
         out["object_state"] = stack("object_state", np.float32)
@@ -275,8 +281,8 @@ class SequenceDataset(torch.utils.data.Dataset):
         self._action = cat([action8_to_action10(d["actions"]) for d in loaded]).astype(np.float32)  # (N, 10)
         if self.gripper_levels:  # commanded widths as the task's declared levels (e.g. open / closed)
             self._action[:, -1] = snap_to_levels(self._action[:, -1], self.gripper_levels)
-        held_below = self.task.gripper_held_below if self.task is not None else None
-        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"], self.gripper_obs, held_below)
+        held = (self.task.gripper_held_below, self.task.gripper_held_above) if self.task is not None else (None, 0.0)
+        self._proprio = cat([proprio_from_env(d["obs/tcp_pose"], d["obs/gripper_width"], self.gripper_obs, *held)
                              for d in loaded])  # (N, 10) or (N, 9)
         self._wrench = cat([d["obs/wrench"] for d in loaded]).astype(np.float32)  # (N, 6)
         self._wrench_hist = cat([wrench_history(d["obs/wrench"], self.wrench_window)

@@ -68,7 +68,7 @@ class SlowFastActor:
         self.config = config or ExecutorConfig()
         c = policy.config
         self.obs_mode, self.cameras, self.n_obs = c.obs_mode, tuple(c.cameras), c.n_obs_steps
-        self.gripper_obs, self.held_below = c.gripper_obs, spec.gripper_held_below
+        self.gripper_obs, self.held_below, self.held_above = c.gripper_obs, spec.gripper_held_below, spec.gripper_held_above
         self.gripper_levels = None
         if c.gripper_command == "levels":
             if not spec.gripper_levels:
@@ -103,7 +103,8 @@ class SlowFastActor:
         return self.chunk.actions[index], index
 
     def _policy_obs(self, history, n_obs):
-        return obs_from_history(history, self.obs_mode, self.cameras, n_obs, self.gripper_obs, self.held_below)
+        return obs_from_history(history, self.obs_mode, self.cameras, n_obs, self.gripper_obs, self.held_below,
+                                self.held_above)
 
     def act(self, obs):
         cfg = self.config

@@ -18,9 +18,11 @@ WRENCH_WINDOW = 36  # H_w: wrench-history length in control steps (1.5 s)
 SIGNAL_KEYS = ("wrench", "tcp_pose", "gripper_width")  # the per-step signals every labeller reads
 DEFAULT_CAMERAS = ("wrist", "left", "right")  # public camera names, in the paper's order
 OBS_MODES = ("image", "state")
-# What the planner's proprio s_t says of the gripper: its measured opening, nothing, or one bit,
-# "holding" (the measured width below the task's TaskSpec.gripper_held_below).
-GRIPPER_OBS = ("width", "none", "binary")
+# What the planner's proprio s_t says of the gripper: its measured opening, nothing, or one bit: "binary", the
+# measured width below the task's TaskSpec.gripper_held_below (closed, on the object or on nothing), or "grasp_window",
+# the width between TaskSpec.gripper_held_above and gripper_held_below (the fingers on an object of the task's size;
+# off again once they close past it, on nothing).
+GRIPPER_OBS = ("width", "none", "binary", "grasp_window")
 
 
 def proprio_dim(gripper_obs):

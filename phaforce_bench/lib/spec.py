@@ -239,6 +239,9 @@ class TaskSpec:
         gripper_held_below: measured gripper width (m) below which the gripper reads as holding the task's
             object (a policy with gripper_obs="binary" sees only that bit); between the widths measured
             holding and open in the demonstrations. 0: not declared.
+        gripper_held_above: measured width (m) below which the closed fingers have passed the object and hold
+            nothing (a policy with gripper_obs="grasp_window" sees one bit: the width between this and
+            gripper_held_below). 0: not declared.
         object_height_dims: indices of object_state holding world-frame heights (e.g. the sponge's z), which
             PolicyConfig.height_jitter shifts with the TCP's.
         funnel: Milestones in execution order (grasped, reached, ... the success condition); each trial's record
@@ -266,6 +269,7 @@ class TaskSpec:
     version: str = "1"
     gripper_levels: tuple = ()
     gripper_held_below: float = 0.0
+    gripper_held_above: float = 0.0
     object_height_dims: tuple = ()
     funnel: tuple = ()
 

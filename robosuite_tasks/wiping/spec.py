@@ -10,7 +10,15 @@ reference, imported when used.
 from dataclasses import replace
 
 from phaforce_bench.lib.spec import Milestone, Phase, TaskSpec, ValidityCheck, force_tracking_teacher
-from robosuite_tasks.wiping.constants import CLOSED_WIDTH, HORIZON, OOD_BOARD_RAISE, OPEN_WIDTH, WIPING_FZ_TARGET
+from robosuite_tasks.wiping.constants import (
+    CLOSED_WIDTH,
+    HORIZON,
+    LABEL_GRASP_WIDTH_TOL,
+    OOD_BOARD_RAISE,
+    OPEN_WIDTH,
+    SPONGE_HALF_SIZE,
+    WIPING_FZ_TARGET,
+)
 from robosuite_tasks.wiping.labels import label_wiping
 from robosuite_tasks.wiping.metrics import (WIPING_FUNNEL, WIPING_HISTOGRAMS, WIPING_METRICS, wiping_metrics,
                                             wiping_series)
@@ -30,8 +38,10 @@ WIPE_ID = TaskSpec(
     expert="robosuite_tasks.wiping.expert:WipingExpert",
     horizon=HORIZON,
     gripper_levels=(OPEN_WIDTH, CLOSED_WIDTH),
-    # Measured in the demonstrations: 49.5 mm closed on the 5 cm sponge, 80 mm open.
+    # Measured in the demonstrations: 49.5 mm closed on the 5 cm sponge, 80 mm open. Below 30 mm (the labeller's
+    # grasp tolerance, 20 mm under the sponge's width) the fingers have closed past the sponge, on nothing.
     gripper_held_below=0.065,
+    gripper_held_above=2 * SPONGE_HALF_SIZE[1] - LABEL_GRASP_WIDTH_TOL[0],
     metrics=WIPING_METRICS,
     episode_metrics=wiping_metrics,
     histograms=WIPING_HISTOGRAMS,
