@@ -97,7 +97,7 @@ def test_command_flips_split_at_the_levels_midpoint():
     from phaforce_bench.app.diag.wiping import command_flips
 
     levels = (0.08, 0.0)
-    # the expert's two flips: closes at the grasp, opens at the end; a width near the midpoint counts by its side
+    # a close and a reopening; a width near the midpoint counts by its side
     assert command_flips([0.08, 0.079, 0.0, 0.001, 0.0, 0.08], levels) == [2, 5]
     assert command_flips([0.08, 0.041, 0.039, 0.041], levels) == [2, 3]
     assert command_flips([0.0] * 4, levels) == []

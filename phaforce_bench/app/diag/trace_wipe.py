@@ -3,7 +3,7 @@
 Prints, per seed, the steps at which the sponge is first held, first pressed on the board (F_n > 3 N), half and
 95 % of the cells are erased and the sponge is lifted after wiping (-1: never); the steps at which the sponge left the
 grip for at least 0.5 s, with the TCP's and the sponge's heights there; the steps at which the executed gripper command
-flipped between closed and open (the expert flips twice: closes at the grasp, opens at the end); then, once a second
+flipped between closed and open (the expert flips once: it closes at the grasp and holds to the end); then, once a second
 (24 steps), the sponge's centre in the board frame (cm), F_n and the erased fraction. The expert's zig-zag runs three lanes at board
 x = -5, 0, +5 cm between y = +-4.5 cm and lifts at the end of the third (x = +5, y = +4.5).
 

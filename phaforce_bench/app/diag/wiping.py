@@ -29,7 +29,7 @@ def grip_losses(held, lasting):
 def command_flips(widths, levels):
     """The steps at which the executed gripper command crosses between closed and open: the midpoint of the task's
     gripper levels (TaskSpec.gripper_levels) splits the two. A policy whose samples hop between the two modes from
-    one chunk to the next flips many times where the expert flips twice (closes at the grasp, opens at the end)."""
+    one chunk to the next flips many times where the expert flips once (it closes at the grasp and holds to the end)."""
     closed = np.asarray(widths) < (min(levels) + max(levels)) / 2
     return [int(t) for t in np.flatnonzero(closed[1:] != closed[:-1]) + 1]
 

@@ -127,9 +127,9 @@ PROFILES = {
 
 # A profile's overrides for the policies of one task, by the task whose demonstrations train them (TaskSpec.demo_task:
 # Wipe-OOD's policy is Wipe-ID's): shared fields only, the same for every method, so the comparison stays fair.
-# cpu, wiping: twice the planner's budget. DP on the study's own data and seeds: Wipe-ID 16/20 at 12000 steps
-# against 4/20 at the profile's 6000 (BENCHMARKS.md, "The wiping study"); the 6000-step checkpoint is kept for the
-# learning curve.
+# cpu, wiping: twice the planner's budget. DP on the study's own data and seeds (one training seed, AMD EPYC): Wipe-ID
+# 16/20 at 12000 steps against 7/20 at the same run's 6000-step checkpoint (BENCHMARKS.md, "The wiping study"); that
+# checkpoint is kept for the learning curve.
 TASK_PROFILES = {
     "cpu": {"wipe-id": {"train_steps": 12000, "keep_checkpoints": (1500, 3000, 6000)}},
 }
