@@ -34,6 +34,9 @@ def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
     assert "train phaforce_wo_fast on usb" not in jobs
     figure = jobs["plot phaforce on wipe-ood"]  # the contact / phase / F_z figure of the first trial's seed
     assert figure.needs == ("train phaforce on wipe-id",) and figure.argv[figure.argv.index("--seed") + 1] == "1000"
+    # The figure proves itself done: a results folder that keeps it (and no checkpoints) does not retrain for it.
+    assert figure.done == tmp_path / "plots" / "episode_phaforce_wipe-ood.png"
+    assert str(figure.done) == figure.argv[figure.argv.index("--out") + 1]
     assert profile.eval_seed >= profile.demo_seed + 3 * profile.demos  # trial seeds never seed a demonstration
 
 

@@ -155,12 +155,14 @@ def plan_jobs(profile, out):
                           profile.eval_seed, out / "eval" / f"eval_{method}_{task}{_suffix(k)}.jsonl", "--resume",
                           seed_index=k))
             if method in EPISODE_FIGURE_METHODS and k == 0:  # the contact / phase / F_z figure, the first trial's seed
+                # Its proof is the figure itself (written, then renamed), which the results folder keeps: a study
+                # continued with --keep-evaluations on a machine without the checkpoints does not retrain for it.
+                figure = out / "plots" / f"episode_{method}_{task}.png"
                 add(Job("plot", f"plot {method} on {task}", ["plot", "--checkpoint", str(_run_dir(out, method, demo)
                                                                                        / "policy.pt"),
                                                              "--task", task, "--seed", str(profile.eval_seed), "--out",
-                                                             str(out / "plots" / f"episode_{method}_{task}.png")],
-                        done=_run_dir(out, method, demo) / f"episode_{task}.done", needs=(fit,), task=task,
-                        method=method))
+                                                             str(figure)],
+                        done=figure, needs=(fit,), task=task, method=method))
     # Every collection first: each takes all the slots, so none waits behind trainings that hold one.
     return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
 
