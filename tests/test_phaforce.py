@@ -242,6 +242,37 @@ def test_caps_training_labels_are_the_future_window_K_f_and_the_offset_delta(pre
     assert data[4]["contact_target"] == 1 and data[3]["contact_target"] == 0 and data[12]["contact_target"] == 0
 
 
+def test_caps_height_jitter_shifts_only_caps_frames_by_one_offset_per_sample():
+    """cap_height_jitter (beyond the paper): CAP's stage sees each sample's TCP z and declared object heights raised
+    by one offset from U(-h, h); every other input sees them as recorded, and the batch (which Slow's and Fast's
+    stages read) is left as it was."""
+    from dataclasses import replace
+
+    policy = smoke_policy()
+    policy.task = replace(policy.task, object_height_dims=(2,))
+    policy.config = replace(policy.config, cap_height_jitter=0.03)
+    rng = np.random.default_rng(0)
+    b, n = 64, policy.config.n_obs_steps
+    obs = {k: torch.as_tensor(rng.normal(size=(b, n) + v.shape[1:]).astype(np.float32))
+           for k, v in frame(rng).items()}
+    before = {k: v.clone() for k, v in obs.items()}
+    seen = []
+    policy._frames = lambda frames: seen.append(frames) or type(policy)._frames(policy, frames)
+    targets = {"contact_target": torch.zeros(b), "phase_target": torch.zeros(b, dtype=torch.long)}
+    policy.stage_loss("cap", {"obs": obs, **targets})
+    (cap,) = seen
+    dz = cap["proprio"][:, 0, 2] - before["proprio"][:, -1, 2]
+    assert torch.allclose(cap["object_state"][:, 0, 2] - before["object_state"][:, -1, 2], dz, atol=1e-6)
+    assert dz.abs().max() <= 0.03 + 1e-6 and len(set(dz.round(decimals=5).tolist())) > b // 2  # one per sample
+    assert torch.equal(cap["proprio"][:, 0, [0, 1, *range(3, 9)]], before["proprio"][:, -1, [0, 1, *range(3, 9)]])
+    assert torch.equal(cap["object_state"][:, 0, :2], before["object_state"][:, -1, :2])
+    assert torch.equal(cap["wrench_hist"][:, 0], before["wrench_hist"][:, -1])
+    assert all(torch.equal(obs[key], before[key]) for key in obs)  # the batch itself is not touched
+    with pytest.raises(ValueError, match=r"cap_height_jitter=0.2: expected a height in \[0, 0.1\] m"):
+        replace(policy.config, cap_height_jitter=0.2)
+    assert "cap_height_jitter" not in apply_profile(method_class("phaforce").config_class(), "cpu").recipe_dict()
+
+
 def test_the_teacher_targets_of_a_sample_are_the_declarations_on_its_wrench(press_file):
     from phaforce_bench.core.data import SequenceDataset
 

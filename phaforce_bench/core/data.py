@@ -157,6 +157,17 @@ def split_demos(path, val_fraction=0.1, seed=0):
 Z = 2  # the height's index in s_t and in an action: TCP position (x, y, z) first
 
 
+def shift_heights(obs, offset, object_height_dims=()):
+    """Raise the observed absolute heights in `obs` (key -> tensor (..., T, dim)) by `offset`, in place: the TCP's z
+    in s_t (proprio[..., Z]) and the task's object heights (TaskSpec.object_height_dims of object_state), as if the
+    scene stood that much higher. offset: a float, or a tensor of the batch's shape (...) with one offset per sample,
+    the same at every frame. Forces and everything relative stay as they are."""
+    offset = torch.as_tensor(offset, dtype=obs["proprio"].dtype)[..., None]  # over the frames
+    obs["proprio"][..., Z] += offset
+    if object_height_dims and "object_state" in obs:
+        obs["object_state"][..., list(object_height_dims)] += offset[..., None]
+
+
 def _window_index(length, offsets):
     """(T, len(offsets)) step indices t + offset, clamped to the episode [0, T-1]."""
     return np.clip(np.arange(length)[:, None] + np.asarray(offsets)[None, :], 0, length - 1)
@@ -351,11 +362,7 @@ class SequenceDataset(torch.utils.data.Dataset):
         relative stay as they are. Drawn from torch's generator, which training seeds and resumes. In place: every
         tensor of a sample is a fresh copy (fancy indexing), none a view of the dataset's arrays."""
         offset = float((torch.rand(()) * 2 - 1) * self.height_jitter)
-        obs = sample["obs"]
-        obs["proprio"][..., Z] += offset
-        dims = list(self.task.object_height_dims) if self.task is not None else []
-        if dims and "object_state" in obs:
-            obs["object_state"][..., dims] += offset
+        shift_heights(sample["obs"], offset, self.task.object_height_dims if self.task is not None else ())
         for key in ("action", "action_history"):
             if key in sample:
                 sample[key][..., Z] += offset

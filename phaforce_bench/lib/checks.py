@@ -40,10 +40,11 @@ def check_int(name, value, lo=None, hi=None):
     return v
 
 
-def check_height_jitter(height_jitter, obs_mode):
-    """Refuse a height jitter (PolicyConfig.height_jitter, m) outside [0, 0.1] or with image observations."""
+def check_height_jitter(height_jitter, obs_mode, name="height_jitter"):
+    """Refuse a height jitter (PolicyConfig.height_jitter, PhaForceConfig.cap_height_jitter: `name`, m) outside
+    [0, 0.1] or with image observations."""
     if not 0.0 <= height_jitter <= 0.1:
-        raise ValueError(f"height_jitter={height_jitter!r}: expected a height in [0, 0.1] m")
+        raise ValueError(f"{name}={height_jitter!r}: expected a height in [0, 0.1] m")
     if height_jitter and obs_mode != "state":
-        raise ValueError(f"height_jitter={height_jitter!r} shifts state heights; obs_mode={obs_mode!r} sees the "
+        raise ValueError(f"{name}={height_jitter!r} shifts state heights; obs_mode={obs_mode!r} sees the "
                          f"scene in images, which it cannot shift: use obs_mode='state' or 0")

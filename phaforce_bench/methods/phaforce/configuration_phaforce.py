@@ -5,11 +5,12 @@ whose config class only changes a default): phase_belief="uniform" (w/o PB), fus
 use_fast=False (w/o Fast).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 from phaforce_bench.core.data import ACTION_HISTORY, CONTACT_FUTURE_WINDOW, PHASE_OFFSET
-from phaforce_bench.core.policy.base import PolicyConfig
+from phaforce_bench.core.policy.base import ADDED_LATER, PolicyConfig
+from phaforce_bench.lib.checks import check_height_jitter
 
 PHASE_BELIEFS = ("learned", "uniform")
 FUSIONS = ("ori", "attention")
@@ -25,6 +26,11 @@ class PhaForceConfig(PolicyConfig):
     cap_hidden: int = 256  # the fusing MLP ("small"; width not given)
     cap_vision_width: int = 64  # ResNet-18 base width of CAP's per-view encoders (the cpu profile: 16, see below)
     cap_train_steps: int = 20_000  # CAP's stage (the paper gives no schedule; CAP is small, 1/5 of Slow's)
+    # Beyond the paper (state mode): in CAP's stage only, each frame's absolute heights (the TCP's z, the task's
+    # object heights) shift by one offset from U(-h, h), m. The demonstrations hold the scene's heights fixed, so a
+    # CAP trained on them can read contact from the height alone and miss it on a raised board (diag cap-cues);
+    # the jitter leaves it the wrench. Slow, Fast and every other method train on the heights as recorded.
+    cap_height_jitter: float = field(default=0.0, metadata=ADDED_LATER)
     # Slow (Sec. III-C)
     num_heads: int = 8  # H, d_k = d / H
     force_hidden: int = 128  # TCN channels of every force encoder ("lightweight"; not given)
@@ -51,6 +57,7 @@ class PhaForceConfig(PolicyConfig):
 
     def __post_init__(self):
         super().__post_init__()
+        check_height_jitter(self.cap_height_jitter, self.obs_mode, name="cap_height_jitter")
         for name, allowed in (("fusion", FUSIONS), ("phase_belief", PHASE_BELIEFS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected one of {allowed}")

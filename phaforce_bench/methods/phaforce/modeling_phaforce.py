@@ -18,6 +18,7 @@ f_c: CAP on the current frame, then Fast's c_t routed to delta_xi_t, integrated 
 import numpy as np
 import torch
 
+from phaforce_bench.core.data import shift_heights
 from phaforce_bench.lib.geometry import action8_to_action10
 from phaforce_bench.core.nn.diffusion import DiffusionHead
 from phaforce_bench.core.nn.force import ForceEncoder
@@ -128,7 +129,12 @@ class PhaForcePolicy(Policy):
     def stage_loss(self, stage, batch):
         obs = batch["obs"]
         if stage == "cap":
-            visual, wrench, proprio = self._frames({k: v[:, -1:] for k, v in obs.items()})  # the frame at t
+            current = {k: v[:, -1:] for k, v in obs.items()}  # the frame at t
+            if self.config.cap_height_jitter:
+                current = {k: v.clone() for k, v in current.items()}
+                offset = (torch.rand(current["proprio"].shape[0]) * 2 - 1) * self.config.cap_height_jitter  # (B,)
+                shift_heights(current, offset, self.task.object_height_dims if self.task is not None else ())
+            visual, wrench, proprio = self._frames(current)
             contact_logit, phase_logits = self.cap(visual, wrench, proprio)
             loss, bce, ce = cap_loss(contact_logit, phase_logits, batch["contact_target"], batch["phase_target"],
                                      self.config.phase_loss_weight)
