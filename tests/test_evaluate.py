@@ -4,10 +4,11 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from phaforce_bench.app.evaluate import evaluate
 from phaforce_bench.core.policy import Policy, PolicyConfig
-from phaforce_bench.core.registry import get_task
+from phaforce_bench.core.registry import get_task, register_method
 from tests import tiny_task  # noqa: F401  (registers table-press)
 
 SPEC = get_task("table-press")
@@ -28,6 +29,49 @@ class HoverPolicy(Policy):
 
 def quiet(*args, **kwargs):
     pass
+
+
+@register_method
+class NoisyPress(Policy):
+    """Goes down from the start pose by a depth drawn from the global torch RNG (as a diffusion planner draws its
+    noise): short of the table, onto it or into it, so a trial's outcome depends on its seed. Registered, so a
+    worker process can rebuild it from a checkpoint."""
+
+    name = "test-noisy-press"
+
+    def __init__(self, config=None, shapes=None, task=None):
+        super().__init__(config or PolicyConfig(obs_mode="state", gripper_obs="width"), shapes or {}, task)
+        self.target = None
+
+    def reset(self):
+        self.target = None
+
+    def plan(self, obs_seq):
+        if self.target is None:
+            pose = obs_seq["proprio"][-1]
+            self.target = np.array([*pose[:2], pose[2] - 0.06 - 0.06 * float(torch.rand(())), 1.0, 0, 0, 0, 0])
+        return np.tile(self.target, (16, 1))
+
+
+def test_trials_in_worker_processes_give_the_records_of_one_process(tmp_path):
+    """eval --workers: the rows come back in seed order and equal one process's, line for line (each trial is
+    seeded on its own); a worker rebuilds the task by its registered name (here from this module, as --import)."""
+    one, two = tmp_path / "one.jsonl", tmp_path / "two.jsonl"
+    evaluate(NoisyPress(task=SPEC), SPEC, trials=3, seed=7, jsonl=one, log=quiet)
+    said = []
+    evaluate(NoisyPress(task=SPEC), SPEC, trials=3, seed=7, jsonl=two, log=said.append, workers=2,
+             imports=("tests.test_evaluate",))
+    lines = [json.loads(x) for x in one.read_text().splitlines()]
+    assert two.read_text() == one.read_text() and [r["seed"] for r in lines] == [7, 8, 9]
+    assert len({(r["success"], r["length"]) for r in lines}) == 3  # the seeds matter: not a constant
+    assert [s.split(":")[0] for s in said if s.startswith("trial")] == ["trial 0 (seed 7)", "trial 1 (seed 8)",
+                                                                         "trial 2 (seed 9)"]
+    from dataclasses import replace  # a task changed in this process cannot be rebuilt by name in a worker
+
+    changed = replace(SPEC, version=f"{SPEC.version}-changed")
+    with pytest.raises(ValueError, match="the task registered as 'table-press' in a worker process is not the one"):
+        evaluate(NoisyPress(task=changed), changed, trials=2, seed=7, log=quiet, workers=2,
+                 imports=("tests.test_evaluate",))
 
 
 def test_each_trial_is_a_jsonl_line_and_a_failure_names_the_phase_it_stopped_in(tmp_path):
