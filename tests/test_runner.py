@@ -82,6 +82,28 @@ def test_jobs_run_after_what_they_need_and_a_rerun_skips_what_is_done(tmp_path):
     assert again["skipped"] == ["a", "b", "c", "d"] and order(tmp_path) == ran  # nothing ran twice
 
 
+def test_an_evaluation_that_would_leave_a_slot_idle_takes_it_as_a_second_eval_worker(tmp_path):
+    """a -> e1, a -> e2, e1 -> f: after a, two evaluations share the two slots; the one left alone takes both."""
+    def job(kind, name, needs=()):
+        return Job(kind, name, [name], done=tmp_path / f"{name}.done", needs=needs)
+
+    seen = {}
+    fake = launcher(tmp_path)
+
+    def launch(j, logfile):
+        seen[j.name] = (list(j.argv), j.slots)
+        return fake(j, logfile)
+
+    jobs = [job("train", "a"), job("eval", "e1", ("a",)), job("eval", "e2", ("a",)), job("train", "f", ("e1",))]
+    run_jobs(jobs, tmp_path, workers=2, launch=launch, log=lambda *a: None)
+    assert seen["e1"] == (["e1"], 1) and seen["e2"] == (["e2"], 1)  # side by side: one worker each
+    for name in ("a", "e1", "e2", "f"):
+        (tmp_path / f"{name}.done").unlink()
+    jobs = [job("train", "a"), job("eval", "e1", ("a",))]
+    run_jobs(jobs, tmp_path, workers=2, launch=launch, log=lambda *a: None)
+    assert seen["e1"] == (["e1", "--workers", "2"], 2)  # alone: both slots
+
+
 def test_a_failed_job_skips_what_needs_it_and_the_rest_goes_on(tmp_path):
     timing = run_jobs(fake_jobs(tmp_path), tmp_path, workers=1, launch=launcher(tmp_path, fail=("b",)),
                       log=lambda *a: None)

@@ -3,7 +3,8 @@
 One thread per job: two processes that each spin two OpenMP threads on two cores slow each other by tens of
 times. A job starts when the jobs it needs have finished; a job whose `done` file exists is skipped (its command
 would find its work done) unless a job it needs runs again; a failed job is reported with its log and the jobs
-that need it are skipped, the rest go on. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
+that need it are skipped, the rest go on. An evaluation that would leave slots idle (nothing else ready to start)
+takes them as `eval --workers`, whose records do not depend on the worker count. Each job's output goes to out/logs/<job>.log (appended: a resumed run keeps the earlier attempts).
 Each job runs in its own process group (its own session), which the runner ends when it stops (Ctrl-C, SIGTERM,
 an error). A runner killed with SIGKILL cannot stop anything, so each job watches it (`watch_runner`, run by the
 CLI in every job) and ends its own process group once the runner is gone: no orphan goes on writing into the
@@ -17,6 +18,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 POLL_S = 0.5
@@ -161,6 +163,16 @@ def plan_text(jobs, history=None, workers=2, keep_evaluations=False):
     return "\n".join(lines)
 
 
+def _widened(job, free, pending, finished):
+    """An evaluation that would leave slots idle (nothing else can start now) takes them all, as `eval --workers`:
+    its records are the same for any number of workers (tested), so only its duration changes."""
+    if job.kind != "eval" or free < 2 or "--workers" in job.argv:
+        return job
+    if any(all(n in finished for n in other.needs) for other in pending):
+        return job
+    return replace(job, argv=[*job.argv, "--workers", str(free)], slots=free)
+
+
 def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False):
     """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
@@ -199,6 +211,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
                 used = sum(j.slots for j, _, _, _ in running.values())
                 if used + min(job.slots, workers) <= workers and all(n in finished for n in job.needs):
                     pending.remove(job)
+                    job = _widened(job, workers - used, pending, finished)
                     path = _log_path(out, job)
                     path.parent.mkdir(parents=True, exist_ok=True)
                     logfile = path.open("a")
