@@ -104,6 +104,13 @@ def test_an_evaluation_that_would_leave_a_slot_idle_takes_it_as_a_second_eval_wo
     assert seen["e1"] == (["e1", "--workers", "2"], 2)  # alone: both slots
 
 
+def test_a_ray_address_without_the_ray_backend_is_refused(tmp_path, capsys):
+    from phaforce_bench.app.cli import main
+
+    assert main(["run", "--profile", "quick", "--address", "auto", "--out", str(tmp_path), "--dry-run"]) == 2
+    assert "--address auto: a Ray cluster's address, for --backend ray only" in capsys.readouterr().err
+
+
 def test_a_failed_job_skips_what_needs_it_and_the_rest_goes_on(tmp_path):
     timing = run_jobs(fake_jobs(tmp_path), tmp_path, workers=1, launch=launcher(tmp_path, fail=("b",)),
                       log=lambda *a: None)

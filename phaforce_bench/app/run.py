@@ -35,6 +35,12 @@ def add_arguments(p):
                         "again")
     p.add_argument("--dry-run", action="store_true",
                    help="print the jobs, which are done and which would run with their estimates, and run nothing")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: the jobs as subprocesses of this machine; ray: each job a Ray task on a cluster "
+                        "(the optional extra: pip install -e \".[ray]\"; the results folder on a filesystem every "
+                        "node shares)")
+    p.add_argument("--address", help="with --backend ray: the cluster to join (auto, HOST:PORT); without it a local "
+                                     "Ray instance with --workers CPUs is started")
     p.add_argument("--video", action="store_true",
                    help="also render each evaluation's first trial to <out>/videos/<method>_<task>.mp4 (the three "
                         "cameras, the labelled and believed phase, F_n)")
@@ -50,8 +56,11 @@ def main(args):
 
     from phaforce_bench.app.options import warn_above_cores
 
+    if args.address and args.backend != "ray":
+        raise ValueError(f"--address {args.address}: a Ray cluster's address, for --backend ray only")
     profile = resolve_profile(args.profile, args.tasks, args.methods, args.trials, args.workers, args.train_seeds)
-    warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
+    if args.backend == "local":
+        warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
     out = Path(args.out or f"results/{profile.name}")
     jobs = plan_jobs(profile, out)
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
@@ -76,11 +85,19 @@ def main(args):
 def _run(args, profile, out, jobs, pairs, command):
     """The run itself, in the folder this runner holds."""
     from phaforce_bench.app.runner.report import recorded_durations, update_run_record, write_report
-    from phaforce_bench.app.runner.scheduler import run_jobs
+    from phaforce_bench.app.runner.scheduler import launch, run_jobs
 
+    workers, where, stop_ray = profile.workers, "", None
+    if args.backend == "ray":
+        from phaforce_bench.app.runner import ray_backend
+
+        ray, cpus, started = ray_backend.start(args.address, num_cpus=profile.workers)
+        launch = ray_backend.launcher(ray)
+        workers = cpus if args.address and args.workers is None else profile.workers  # a cluster: all its CPUs
+        where, stop_ray = f" as Ray tasks ({cpus} CPUs)", (ray.shutdown if started else None)
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
-          f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {profile.workers} at "
-          f"a time; writing {out}")
+          f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {workers} at "
+          f"a time{where}; writing {out}")
     session = datetime.datetime.now().isoformat(timespec="seconds")
     history = recorded_durations(out)  # before this session's record joins it: the ETA's durations
 
@@ -91,10 +108,12 @@ def _run(args, profile, out, jobs, pairs, command):
     # files only, and the same command continues the run.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        timing = run_jobs(jobs, out, profile.workers, on_change=record_so_far, history=history,
+        timing = run_jobs(jobs, out, workers, launch=launch, on_change=record_so_far, history=history,
                           keep_evaluations=args.keep_evaluations)
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if stop_ray:
+            stop_ray()
     record = update_run_record(out, profile, command, timing, session)
     text = write_report(out, profile)
     if text:

@@ -55,7 +55,11 @@ def watch_runner(poll_s=0.5):
 
 def stop(proc):
     """End a job the runner started: its whole process group (collect's episode workers too) where it leads one
-    (launch starts each job in its own session), else the process; then wait for it."""
+    (launch starts each job in its own session), else the process; then wait for it. Another backend's handle
+    (ray_backend.RayJob) ends its job itself."""
+    if not isinstance(proc, subprocess.Popen):
+        proc.stop()
+        return
     try:
         if os.getpgid(proc.pid) == proc.pid:
             os.killpg(proc.pid, signal.SIGTERM)
@@ -66,9 +70,10 @@ def stop(proc):
     proc.wait()
 
 
-def command(job):
-    """The job's argv: `python -m phaforce_bench ...`, or a `-m module ...` job as given."""
-    args = list(job.argv)
+def command(argv):
+    """A job's command from its argv: `python -m phaforce_bench ...`, or a `-m module ...` job as given, with this
+    process's Python (in a Ray worker: the node's own)."""
+    args = list(argv)
     return [sys.executable] + (args if args[0] == "-m" else ["-m", "phaforce_bench"] + args)
 
 
@@ -80,7 +85,7 @@ def launch(job, logfile):
     locks the runner holds."""
     from phaforce_bench.app.runner.folder import held_descriptors
 
-    return subprocess.Popen(command(job), stdout=logfile, stderr=subprocess.STDOUT, env=job_env(),
+    return subprocess.Popen(command(job.argv), stdout=logfile, stderr=subprocess.STDOUT, env=job_env(),
                             start_new_session=True, pass_fds=held_descriptors())
 
 
