@@ -15,7 +15,7 @@ from phaforce_bench.core.nn.gripper import GripperLevelHead
 from phaforce_bench.core.nn.normalizer import planner_normalizer
 from phaforce_bench.core.nn.vision import make_visual_encoder
 from phaforce_bench.core.policy.base import Chunk, Policy
-from phaforce_bench.core.policy.tensors import env_actions, obs_tensors
+from phaforce_bench.core.policy.tensors import env_actions, obs_tensors, to_numpy
 from baselines.dp.configuration_dp import DPConfig
 
 
@@ -82,8 +82,8 @@ class DiffusionPolicy(Policy):
     @torch.no_grad()
     def plan(self, obs_seq, generator=None):
         """obs_seq: dict of (n_obs, ...) numpy arrays -> Chunk of H_a absolute env actions (H_a, 8)."""
-        cond = self.encode_obs(obs_tensors(obs_seq))
+        cond = self.encode_obs(obs_tensors(obs_seq, self.device))
         actions = env_actions(self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0])
         if self.gripper_head is not None:  # the gripper level from its classifier, not the diffusion's width
-            actions[:, 7] = self.gripper_head.widths(cond)[0].double().numpy()
+            actions[:, 7] = to_numpy(self.gripper_head.widths(cond)[0])
         return Chunk(actions)

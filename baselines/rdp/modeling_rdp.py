@@ -89,7 +89,7 @@ class ReactiveDiffusionPolicy(DiffusionPolicy):
     def plan(self, obs_seq, generator=None):
         """The latent chunk at f_s; its actions are decoded with the wrench of now held over the chunk (what the
         decoder would run without new force), the latent rides along as the payload for correct()."""
-        obs = obs_tensors(obs_seq)
+        obs = obs_tensors(obs_seq, self.device)
         latent = self.latent_normalizer.unnormalize("latent", self.head.sample(self.encode_obs(obs), generator=generator))
         now = obs["wrench_hist"][:, -1, -1:].expand(-1, self.config.horizon, -1)
         return Chunk(env_actions(self.decode_chunk(latent, now)[0]), payload=latent)
@@ -100,6 +100,6 @@ class ReactiveDiffusionPolicy(DiffusionPolicy):
         since it was planned; before the first chunk (index -1) the executor's hold pose stands."""
         if chunk is None or chunk_index < 0 or chunk.payload is None:
             return FastOutput()
-        wrench = obs_tensors(obs)["wrench_hist"][:, 0, -(chunk_index + 1):]  # (1, i + 1, 6): chunk steps 0..i
+        wrench = obs_tensors(obs, self.device)["wrench_hist"][:, 0, -(chunk_index + 1):]  # (1, i + 1, 6): chunk steps 0..i
         action = self.decode_chunk(chunk.payload, wrench)[:, -1]
         return FastOutput(action=env_actions(action)[0])

@@ -74,9 +74,9 @@ def format_perf(results):
 PERF_TASK = "usb"  # the task a timed network is built for (its K phases; the timings hardly depend on it)
 
 
-def _untrained(method, profile, obs_mode, optimize, rng):
-    """An untrained `method` network built with `profile` (obs_mode overridden) for PERF_TASK, and random
-    observations of n_obs frames for it."""
+def _untrained(method, profile, obs_mode, optimize, rng, device="cpu"):
+    """An untrained `method` network built with `profile` (obs_mode overridden) for PERF_TASK on `device`, and
+    random observations of n_obs frames for it."""
     from phaforce_bench.lib.constants import proprio_dim
     from phaforce_bench.core.policy import apply_profile
     from phaforce_bench.core.registry import get_task, method_class
@@ -90,41 +90,45 @@ def _untrained(method, profile, obs_mode, optimize, rng):
         shapes.update({f"{c}_image": (84, 84, 3) for c in config.cameras})
     else:
         shapes["object_state"] = (10,)
-    policy = cls(config, shapes, get_task(PERF_TASK)).eval().optimize_for_inference(optimize)
+    policy = cls(config, shapes, get_task(PERF_TASK)).to(device).eval().optimize_for_inference(optimize)
     n = config.n_obs_steps
     obs = {k: (rng.integers(0, 255, (n,) + s).astype(np.uint8) if k.endswith("_image")
                else rng.normal(size=(n,) + s).astype(np.float32)) for k, s in shapes.items()}
     return policy, obs
 
 
-def _median_ms(call, calls, warmup=3):
+def _median_ms(call, calls, warmup=3, device="cpu"):
     """Median ms of `call()` (the first `warmup` calls trace and are not timed). The median, not the mean: on
-    a shared 2-core VM a few calls are slowed by the neighbours."""
+    a shared 2-core VM a few calls are slowed by the neighbours. On a GPU each call is waited for (its kernels
+    run asynchronously)."""
     import torch
 
+    sync = torch.cuda.synchronize if torch.device(device).type == "cuda" else (lambda: None)
     times = []
     with torch.inference_mode():
         for _ in range(warmup):
             call()
+        sync()
         for _ in range(calls):
             start = time.perf_counter()
             call()
+            sync()
             times.append(time.perf_counter() - start)
     return 1000.0 * float(np.median(times))
 
 
-def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None, optimize=True):
+def plan_latency(method="dp", profile="cpu", obs_mode=None, calls=20, threads=None, optimize=True, device="cpu"):
     """Median ms per Slow planning call (10 DDIM steps, batch 1) of an untrained `method` network
-    built with `profile`; optimize: the inference fast path that load_policy turns on."""
+    built with `profile` on `device`; optimize: the inference fast path that load_policy turns on."""
     import torch
 
     if threads:
         torch.set_num_threads(threads)
-    policy, obs = _untrained(method, profile, obs_mode, optimize, np.random.default_rng(0))
-    return _median_ms(lambda: policy.plan(obs), calls)
+    policy, obs = _untrained(method, profile, obs_mode, optimize, np.random.default_rng(0), device)
+    return _median_ms(lambda: policy.plan(obs), calls, device=device)
 
 
-def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200, threads=None):
+def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200, threads=None, device="cpu"):
     """Median ms per f_c call of a method's corrector, batch 1, fast path on: {"correct_ms"} for the whole
     correct() step, plus PhaForce's parts ("cap_ms" CAP alone, "fast_ms" Fast alone on CAP's outputs).
 
@@ -137,7 +141,7 @@ def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200
 
     if threads:
         torch.set_num_threads(threads)
-    policy, obs = _untrained(method, profile, obs_mode, True, np.random.default_rng(0))
+    policy, obs = _untrained(method, profile, obs_mode, True, np.random.default_rng(0), device)
     if not policy.has_corrector:
         raise ValueError(f"{method!r} has no corrector (Policy.has_corrector): nothing to time at f_c")
     one = {k: v[-1:] for k, v in obs.items()}
@@ -146,15 +150,15 @@ def corrector_latency(method="phaforce", profile="cpu", obs_mode=None, calls=200
         chunk = Chunk.of(policy.plan(obs))
     probes = {}
     if hasattr(policy, "contact_and_phase"):  # PhaForce: CAP and Fast apart
-        current = obs_tensors(one)  # what correct() makes of `one`
+        current = obs_tensors(one, policy.device)  # what correct() makes of `one`
         visual, wrench, proprio = policy._frames(current)
         contact, belief = policy.contact_and_phase(visual, wrench, proprio)
-        history = torch.zeros(1, policy.config.action_history, 10)
+        history = torch.zeros(1, policy.config.action_history, 10, device=policy.device)
         probes["cap_ms"] = lambda: policy.contact_and_phase(visual, wrench, proprio)
         probes["fast_ms"] = lambda: policy.channel_residual(wrench, proprio, current["proprio"][:, 0], history,
                                                             contact, belief)
     probes["correct_ms"] = lambda: policy.correct(one, slow, len(chunk) - 1, chunk)
-    return {name: _median_ms(call, calls) for name, call in probes.items()}
+    return {name: _median_ms(call, calls, device=device) for name, call in probes.items()}
 
 
 CORRECTOR_CONFIGS = (("cpu", "state"), ("paper", "state"), ("cpu", "image"), ("paper", "image"))
@@ -215,8 +219,8 @@ def format_plan_latency(results, methods=("dp", "dp_force")):
 TRAIN_CONFIGS = (("cpu", "state", 200), ("cpu", "image", 6), ("paper", "image", 4))
 
 
-def train_throughput(method, data, profile, obs_mode, steps):
-    """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data`,
+def train_throughput(method, data, profile, obs_mode, steps, device="cpu"):
+    """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data` on `device`,
     through the real training loop (phaforce_bench.app.train.train_method) in a scratch folder; the
     dataset load is timed apart."""
     import tempfile
@@ -227,7 +231,7 @@ def train_throughput(method, data, profile, obs_mode, steps):
         start = time.perf_counter()
         _, summary = train_method(method, data, tmp, profile=profile, progress=False, log=lambda *a, **k: None,
                                   overrides={"obs_mode": obs_mode, "train_steps": steps, "checkpoint_every": steps,
-                                             "warmup_steps": 1})
+                                             "warmup_steps": 1}, device=device)
         total = time.perf_counter() - start
     return {"samples_per_s": summary["samples_per_s"], "train_wall_s": summary["wall_time_s"],
             "setup_s": total - summary["wall_time_s"], "steps": steps}

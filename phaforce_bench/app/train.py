@@ -66,14 +66,15 @@ def resolved_config(method, profile, overrides=None, task=None):
 
 
 def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
-                 log=print):
+                 log=print, device="cpu"):
     """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
 
     The demonstrations are split 90 / 10 into training and validation (seeded by the config), the
     normaliser is fitted on the training split, and `train` runs. overrides: config fields set on top
     of the profile (e.g. {"train_steps": 800}). task: a registered task name or TaskSpec; the
     dataset must be of that task's demonstration task (`TaskSpec.demo_task`: wipe-ood trains on
-    wipe-id demonstrations; default: the task the file records). Returns (policy, summary).
+    wipe-id demonstrations; default: the task the file records). device: where the networks train ("cpu",
+    "cuda", "cuda:1"; checked before any work). Returns (policy, summary).
     """
     from phaforce_bench.core.data import SequenceDataset, split_demos
     from phaforce_bench.core.dataset import read_metadata
@@ -81,6 +82,7 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     from phaforce_bench.lib.spec import TaskSpec
 
     cls = method_class(method)
+    device = check_device(device)
     task = read_metadata(data)["task"] if task is None else task
     spec = task if isinstance(task, TaskSpec) else get_task(task)
     demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)
@@ -105,11 +107,26 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     policy.fit_normalizer(train_data.stats())
     meta = {"profile": profile, "task": spec.name, "train_task": demo_spec.name, "data": str(data)}
     summary = train(policy, train_data, out_dir, val_data=val_data, resume=resume, progress=progress, log=log,
-                    meta=meta)
+                    meta=meta, device=device)
     return policy, {**summary, "method": method, "profile": profile, "task": spec.name, "train_task": demo_spec.name}
 
 
 # ---------------------------------------------------------------- `phaforce-bench train`
+def check_device(device):
+    """A torch device this machine has, else a clear error naming it."""
+    import torch
+
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ValueError(f"--device {device!r}: not a torch device (expected cpu, cuda or cuda:N)") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--device {device}: this machine has no CUDA device (torch {torch.__version__}); use cpu")
+    if dev.type not in ("cpu", "cuda"):
+        raise ValueError(f"--device {device}: expected cpu, cuda or cuda:N")
+    return str(dev)
+
+
 def add_arguments(p):
     from phaforce_bench.app.options import COUNT, SEED, add_import_option, config_override
 
@@ -127,6 +144,8 @@ def add_arguments(p):
                    help="override one config field on top of the profile (VALUE as JSON, else a string), "
                         "e.g. --set gripper_obs=none --set train_steps=3000")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
+    p.add_argument("--device", default="cpu", help="where the networks train: cpu (default), cuda or cuda:N; the "
+                                                  "checkpoint loads on the CPU for evaluation whatever trained it")
     p.add_argument("--resume-if-present", action="store_true",
                    help="continue the run in --out if there is one, else start it (the runner's form); a finished "
                         "run is left as it is")
@@ -147,5 +166,5 @@ def main(args):
     overrides.update(dict(args.set))
     resume = args.resume or (args.resume_if_present and (Path(args.out) / "train_state.pt").exists())
     _, summary = train_method(args.method, args.data, args.out, task=args.task, profile=args.profile,
-                              overrides=overrides, resume=resume)
+                              overrides=overrides, resume=resume, device=args.device)
     print(json.dumps(summary))

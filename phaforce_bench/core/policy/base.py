@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar, Optional
 
 import numpy as np
+import torch
 from torch import nn
 
 from phaforce_bench.lib.checks import check_height_jitter
@@ -312,6 +313,15 @@ class Policy(nn.Module):
             if isinstance(module, FrozenInference):
                 module.optimize_for_inference(enabled)
         return self
+
+    @property
+    def device(self):
+        """Where the policy's weights are (train --device moves them; evaluation is on the CPU unless moved): its
+        inference puts the observations there."""
+        tensor = next(iter(self.parameters()), None)
+        if tensor is None:
+            tensor = next(iter(self.buffers()), None)
+        return tensor.device if tensor is not None else torch.device("cpu")
 
     def diffusion_heads(self):
         from phaforce_bench.core.nn.diffusion import DiffusionHead

@@ -30,7 +30,7 @@ from phaforce_bench.methods.phaforce.configuration_phaforce import (PhaForceConf
 from phaforce_bench.methods.phaforce.corrector import FastCorrector, fast_loss, mixed_teacher, route, slow_history_features
 from phaforce_bench.methods.phaforce.fusion import DualGatedFusion
 from phaforce_bench.core.policy.base import Chunk, FastOutput, Policy, TrainStage
-from phaforce_bench.core.policy.tensors import env_actions, obs_tensors
+from phaforce_bench.core.policy.tensors import env_actions, obs_tensors, to_numpy
 
 SLOW_MODULES = ("visual_encoder", "visual_proj", "force_encoder", "fusion", "head")
 
@@ -159,24 +159,24 @@ class PhaForcePolicy(Policy):
     @torch.no_grad()
     def plan(self, obs_seq, generator=None):
         """obs_seq: dict of (n_obs, ...) numpy arrays -> Chunk of H_a absolute env actions (H_a, 8)."""
-        cond = self.encode_obs(obs_tensors(obs_seq))
+        cond = self.encode_obs(obs_tensors(obs_seq, self.device))
         return Chunk(env_actions(self.normalizer.unnormalize("action", self.head.sample(cond, generator=generator))[0]))
 
     @torch.no_grad()
     def correct(self, obs, slow_action, chunk_index, chunk):
         """CAP and Fast at f_c on the current frame (obs: (1, ...) arrays) -> FastOutput(delta_xi_t, p_t^c, p_t)."""
-        current = obs_tensors(obs)
+        current = obs_tensors(obs, self.device)
         visual, wrench, proprio = self._frames(current)
         contact_prob, belief = self.contact_and_phase(visual, wrench, proprio)
-        out = FastOutput(contact_prob=float(contact_prob[0]), phase_belief=belief[0].double().numpy())
+        out = FastOutput(contact_prob=float(contact_prob[0]), phase_belief=to_numpy(belief[0]))
         if self.fast is None:
             return out
         step = action8_to_action10(np.asarray(slow_action, dtype=np.float64)[None])[0]
         self._slow_history = (self._slow_history or [step] * self.config.action_history)[1:] + [step]
-        history = torch.as_tensor(np.stack(self._slow_history), dtype=torch.float32)[None]
+        history = torch.as_tensor(np.stack(self._slow_history), dtype=torch.float32, device=self.device)[None]
         c = self.channel_residual(wrench, proprio, current["proprio"][:, 0], history, contact_prob, belief)
-        out.delta_xi = route(c, belief, contact_prob, self.subspace_masks)[0].double().numpy()  # delta_xi_t
-        out.extras["channel_residual"] = c[0].double().numpy()  # c_t
+        out.delta_xi = to_numpy(route(c, belief, contact_prob, self.subspace_masks)[0])  # delta_xi_t
+        out.extras["channel_residual"] = to_numpy(c[0])  # c_t
         return out
 
 
