@@ -55,6 +55,7 @@ def test_a_device_this_machine_lacks_is_refused_before_any_work():
     from phaforce_bench.app.train import check_device
 
     assert check_device("cpu") == "cpu"
+    assert check_device("auto") == ("cuda" if torch.cuda.is_available() else "cpu")
     with pytest.raises(ValueError, match="--device 'gpu0': not a torch device"):
         check_device("gpu0")
     if not torch.cuda.is_available():

@@ -38,6 +38,9 @@ def test_the_cpu_plan_evaluates_every_cell_of_the_papers_tables(tmp_path):
     assert figure.done == tmp_path / "plots" / "episode_phaforce_wipe-ood.png"
     assert str(figure.done) == figure.argv[figure.argv.index("--out") + 1]
     assert profile.eval_seed >= profile.demo_seed + 3 * profile.demos  # trial seeds never seed a demonstration
+    assert all("--device" not in j.argv and j.gpus == 0 for j in jobs.values())  # the cpu study: CPUs only
+    paper = [j for j in plan_jobs(resolve_profile("paper"), tmp_path) if j.kind == "train"]
+    assert paper and all(j.argv[-2:] == ["--device", "auto"] and j.gpus == 1 for j in paper)  # one GPU each
 
 
 def test_narrowing_the_run_and_bad_names(tmp_path):

@@ -113,9 +113,11 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
 
 # ---------------------------------------------------------------- `phaforce-bench train`
 def check_device(device):
-    """A torch device this machine has, else a clear error naming it."""
+    """A torch device this machine has, else a clear error naming it; "auto": cuda where there is one, else cpu."""
     import torch
 
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
     try:
         dev = torch.device(device)
     except (RuntimeError, TypeError):
@@ -144,8 +146,9 @@ def add_arguments(p):
                    help="override one config field on top of the profile (VALUE as JSON, else a string), "
                         "e.g. --set gripper_obs=none --set train_steps=3000")
     p.add_argument("--resume", action="store_true", help="continue the run in --out after a kill")
-    p.add_argument("--device", default="cpu", help="where the networks train: cpu (default), cuda or cuda:N; the "
-                                                  "checkpoint loads on the CPU for evaluation whatever trained it")
+    p.add_argument("--device", default="cpu", help="where the networks train: cpu (default), cuda, cuda:N or auto (a "
+                                                  "GPU if there is one); the checkpoint loads on the CPU for "
+                                                  "evaluation whatever trained it")
     p.add_argument("--resume-if-present", action="store_true",
                    help="continue the run in --out if there is one, else start it (the runner's form); a finished "
                         "run is left as it is")

@@ -57,6 +57,8 @@ class RunProfile:
     # Training seeds per method (1 if not named): seed k of a method is trained with `train --seed k`, its data and
     # trial seeds shared; a derived variant (w/o Fast) has its source's. The tables pool a cell's seeds.
     train_seeds: dict = field(default_factory=dict)
+    # Where trainings run (train --device): "cpu", or "auto" (a GPU where the job's machine has one, else the CPU).
+    train_device: str = "cpu"
 
     def seeds_of(self, method):
         """How many training seeds `method` gets (a derived variant: its source's)."""
@@ -77,7 +79,8 @@ RUN_PROFILES = {
     "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations",
                       train_seeds={"dp": 3, "phaforce": 3}),
     # Full fidelity: three 84x84 views, the paper's network sizes and schedules; for a GPU.
-    "paper": RunProfile("paper", "paper", workers=1, obs_mode="image", description="the paper's configuration"),
+    "paper": RunProfile("paper", "paper", workers=1, obs_mode="image", train_device="auto",
+                        description="the paper's configuration"),
 }
 
 
@@ -93,6 +96,7 @@ class Job:
     task: str = ""
     method: str = ""
     slots: int = 1  # worker slots it takes: its own processes (collect spawns one episode worker per slot)
+    gpus: float = 0.0  # GPUs it asks a Ray cluster for (a training on a GPU profile); the local backend shares one
 
 
 def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None, train_seeds=None):
@@ -187,13 +191,14 @@ def _fit_jobs(add, profile, out, method, demo, data, collect, k):
     source = getattr(method_class(method), "derived_from", None)
     if source:  # built from another method's finished run (e.g. PhaForce w/o Fast from PhaForce)
         source_run = _run_dir(out, source, demo, k)
-        src = add(Job("train", _fit_job_name(source, demo, k), _train_argv(source, demo, data, profile, source_run, k),
-                      done=source_run / "done", needs=(collect,), task=demo, method=source))
+        src = add(_train_job(profile, _fit_job_name(source, demo, k), _train_argv(source, demo, data, profile,
+                                                                                   source_run, k),
+                             source_run, (collect,), demo, source))
         return add(Job("derive", _fit_job_name(method, demo, k),
                        ["-m", "phaforce_bench.app.runner.derive", method, str(source_run), str(run)],
                        done=run / "done", needs=(src,), task=demo, method=method))
-    return add(Job("train", _fit_job_name(method, demo, k), _train_argv(method, demo, data, profile, run, k),
-                   done=run / "done", needs=(collect,), task=demo, method=method))
+    return add(_train_job(profile, _fit_job_name(method, demo, k), _train_argv(method, demo, data, profile, run, k),
+                          run, (collect,), demo, method))
 
 
 # Sweepable settings of the executor and the protocol -> (their eval options at a value, the largest value). The
@@ -303,4 +308,11 @@ def _fit_job_name(method, demo_task, k=0):
 
 def _train_argv(method, task, data, profile, run, k=0):
     return (["train", "--method", method, "--task", task, "--data", str(data), "--profile", profile.policy_profile,
-             "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"] + (["--seed", str(k)] if k else []))
+             "--obs", profile.obs_mode, "--out", str(run), "--resume-if-present"] + (["--seed", str(k)] if k else [])
+            + (["--device", profile.train_device] if profile.train_device != "cpu" else []))
+
+
+def _train_job(profile, name, argv, run, needs, task, method):
+    """A training job; on a profile that trains on a GPU it asks for one (the Ray backend's num_gpus)."""
+    return Job("train", name, argv, done=run / "done", needs=needs, task=task, method=method,
+               gpus=1.0 if profile.train_device != "cpu" else 0.0)

@@ -3,7 +3,8 @@
 What stays the local backend's: the plan, the skip-done rule, the order in which jobs become ready, what a failure
 does to the jobs that need it, the ETA and run.json all come from the one scheduler (scheduler.run_jobs); only its
 `launch` differs. A job is submitted, once everything it needs has finished, as a Ray task that asks for its slots as
-CPUs (`num_cpus`; a collection's episode workers count) and runs the job's command in a subprocess, as the local
+CPUs (`num_cpus`; a collection's episode workers count), a training of a GPU profile also for a GPU (`num_gpus`,
+where the cluster has any: `train --device auto` then finds it), and runs the job's command in a subprocess, as the local
 launcher does, with one torch thread. The runner polls each task with `ray.wait` and ends the tasks it started when
 it stops.
 
@@ -81,11 +82,12 @@ def launcher(ray):
     if os.environ.get("PYTHONPATH"):
         env["PYTHONPATH"] = os.environ["PYTHONPATH"]
     cwd = os.getcwd()
+    has_gpus = ray.cluster_resources().get("GPU", 0) > 0  # else a GPU request would never be scheduled
 
     def launch(job, logfile):
         log_path = os.path.abspath(logfile.name)
-        ref = remote.options(num_cpus=job.slots, name=job.name, max_retries=0).remote(list(job.argv), log_path,
-                                                                                      cwd, env)
+        ref = remote.options(num_cpus=job.slots, num_gpus=job.gpus if has_gpus else 0, name=job.name,
+                             max_retries=0).remote(list(job.argv), log_path, cwd, env)
         return RayJob(ray, ref, log_path)
 
     return launch
