@@ -66,6 +66,9 @@ def test_trials_in_worker_processes_give_the_records_of_one_process(tmp_path):
     assert len({(r["success"], r["length"]) for r in lines}) == 3  # the seeds matter: not a constant
     assert [s.split(":")[0] for s in said if s.startswith("trial")] == ["trial 0 (seed 7)", "trial 1 (seed 8)",
                                                                          "trial 2 (seed 9)"]
+    import runpy  # `python -m phaforce_bench eval --workers 2` (the runner's form): a worker re-imports the main
+    runpy.run_module("phaforce_bench.__main__", run_name="__mp_main__")  # module as __mp_main__; no second command
+
     from dataclasses import replace  # a task changed in this process cannot be rebuilt by name in a worker
 
     changed = replace(SPEC, version=f"{SPEC.version}-changed")
