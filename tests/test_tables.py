@@ -283,3 +283,27 @@ def test_a_record_of_a_method_no_longer_registered_tabulates_under_its_name(tmp_
     by_name = {t.name: rows(t) for t in ours}
     assert list(by_name["main"]) == list(by_name["wiping_wipe-id"]) == ["DP", "retired_method"]
     assert by_name["main"]["retired_method"][3] == "25 [11, 47]"
+
+
+def test_the_change_table_holds_each_cell_before_and_after_with_the_change_and_the_rank(tmp_path, capsys):
+    """tables NEW --against OLD (protocol v2 against v3): the cells both evaluate, each set's rate, the change in
+    points and the rank among those methods per task; a rank that flips shows."""
+    from phaforce_bench.app.cli import main
+
+    old, new = tmp_path / "v2", tmp_path / "v3"
+    old.mkdir(), new.mkdir()
+    for method, k in (("dp", 14), ("phaforce", 19), ("rdp", 15)):
+        summary(old, method, "charger", k)
+    summary(old, "dp", "usb", 12)
+    summary(new, "dp", "charger", 16)
+    summary(new, "phaforce", "charger", 13)  # below DP now: the ranking changes
+    summary(new, "dp", "drawer", 17)  # not in the old set: left out
+    assert main(["tables", str(new), "--against", str(old), "--labels", "v2", "v3", "--out", str(tmp_path / "t")]) == 0
+    table = capsys.readouterr().out
+    assert "| DP | Charger | 70 [48, 85] | 80 [58, 92] | +10 | 2 -> 1 |" in table
+    assert "| PhaForce | Charger | 95 [76, 99] | 65 [43, 82] | -30 | 1 -> 2 |" in table
+    assert "USB" not in table and "Drawer" not in table and "RDP" not in table
+    with (tmp_path / "t" / "change.csv").open() as f:
+        rows_ = list(csv.DictReader(f))
+    assert [(r["method"], r["task"], float(r["change"])) for r in rows_] == [("dp", "charger", 10.0),
+                                                                           ("phaforce", "charger", -30.0)]

@@ -7,6 +7,12 @@ def add_arguments(p):
     p.add_argument("results", nargs="+", help="eval *.summary.json files, or folders holding eval_*.summary.json")
     p.add_argument("--profile", help="the profile to tabulate where the records hold several")
     p.add_argument("--out", help="also write <table>.md / .csv / .tex into this folder")
+    p.add_argument("--against", metavar="FOLDER",
+                   help="instead, the table of what changed from the records in FOLDER (e.g. the study under the "
+                        "previous protocol, results/protocol_v2/cpu) to these: per method and task, the success "
+                        "rate in each, the change and the rank (table 'change')")
+    p.add_argument("--labels", nargs=2, default=("before", "after"), metavar=("BEFORE", "AFTER"),
+                   help="--against: the two sets' column names (e.g. v2 v3)")
 
 
 def main(args):
@@ -18,6 +24,15 @@ def main(args):
     if args.out:  # a folder (made if missing), checked before any record is read
         check_writable(Path(args.out) / "main.md", "--out")
     files = summary_files(args.results)
+    if args.against:
+        from phaforce_bench.reporting.tables import change_table
+
+        table = change_table(load_summaries(summary_files([args.against])), load_summaries(files),
+                             tuple(args.labels), args.profile)
+        if args.out:
+            write_tables([table], args.out)
+        print(f"{table.caption}\n\n{to_markdown(table)}")
+        return
     ours, paper = all_tables(load_summaries(files), args.profile, load_outcomes(files))
     if args.out:
         write_tables(ours + paper, args.out)

@@ -223,6 +223,40 @@ def main_table(summaries, profile=None, methods=None, name="main", what="Success
     return table
 
 
+def _ranks(rates):
+    """method -> its rank (1 = highest success rate; ties share the better rank) among `rates` (method -> SR)."""
+    return {m: 1 + sum(other > r for other in rates.values()) for m, r in rates.items()}
+
+
+def change_table(before, after, labels=("before", "after"), profile=None):
+    """What changed between two sets of records of the same study (e.g. protocol v2 against v3): per method and task
+    evaluated in both, the success rate in each (one training run's with its Wilson interval, several seeds' mean
+    with their range), the change in points, and the method's rank among the methods the task has in both (so a
+    change of ranking shows). before / after: load_summaries of each set."""
+    b, a = _by_method(before, profile), _by_method(after, profile)
+    methods = all_rows(set(a) & set(b))
+    seeded = has_seeds({m: a[m] for m in methods}, TASKS) or has_seeds({m: b[m] for m in methods}, TASKS)
+    table = Table("change", f"Success rate (%) per method and task, {labels[0]} against {labels[1]} (the methods and "
+                            f"tasks both evaluate); rank: among those methods on that task (1 = best)"
+                            f"{SEEDS_NOTE if seeded else ''}.",
+                  ["Method", "Task", labels[0], labels[1], "change (points)", f"rank {labels[0]} -> {labels[1]}"],
+                  csv_columns=["method", "task", "sr_before", "seeds_before", "sr_after", "seeds_after", "change",
+                               "rank_before", "rank_after"])
+    for task in TASKS:
+        both = [m for m in methods if task in a[m] and task in b[m]]
+        sr = {name: {m: _sr(rs[m][task])[2]["sr"] for m in both} for name, rs in (("b", b), ("a", a))}
+        rank_b, rank_a = _ranks(sr["b"]), _ranks(sr["a"])
+        for m in both:
+            (cell_b, _, vb), (cell_a, _, va) = _sr(b[m][task]), _sr(a[m][task])
+            label = row_label(m, a[m], [task], seeded)
+            table.add([label, TASK_LABELS[task], cell_b, cell_a, f"{va['sr'] - vb['sr']:+.0f}",
+                       f"{rank_b[m]} -> {rank_a[m]}"],
+                      {"method": m, "task": task, "sr_before": vb["sr"], "seeds_before": vb["seeds"],
+                       "sr_after": va["sr"], "seeds_after": va["seeds"], "change": va["sr"] - vb["sr"],
+                       "rank_before": rank_b[m], "rank_after": rank_a[m]})
+    return table
+
+
 def _wiping_cells(sr, score, force, over, under):
     """The paper prints score and under-pressure as "--" where no trial succeeded."""
     def num(x, fmt):
