@@ -85,14 +85,14 @@ def main(args):
 def _run(args, profile, out, jobs, pairs, command):
     """The run itself, in the folder this runner holds."""
     from phaforce_bench.app.runner.report import recorded_durations, update_run_record, write_report
-    from phaforce_bench.app.runner.scheduler import launch, run_jobs
+    from phaforce_bench.app.runner.scheduler import run_jobs
 
-    workers, where, stop_ray = profile.workers, "", None
+    workers, where, stop_ray, backend = profile.workers, "", None, {}  # the local backend: the scheduler's launch
     if args.backend == "ray":
         from phaforce_bench.app.runner import ray_backend
 
         ray, cpus, started = ray_backend.start(args.address, num_cpus=profile.workers)
-        launch = ray_backend.launcher(ray)
+        backend = {"launch": ray_backend.launcher(ray)}
         workers = cpus if args.address and args.workers is None else profile.workers  # a cluster: all its CPUs
         where, stop_ray = f" as Ray tasks ({cpus} CPUs)", (ray.shutdown if started else None)
     print(f"phaforce-bench run --profile {profile.name}: {len(pairs)} evaluations ({profile.trials} trials each) of "
@@ -108,8 +108,8 @@ def _run(args, profile, out, jobs, pairs, command):
     # files only, and the same command continues the run.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        timing = run_jobs(jobs, out, workers, launch=launch, on_change=record_so_far, history=history,
-                          keep_evaluations=args.keep_evaluations)
+        timing = run_jobs(jobs, out, workers, on_change=record_so_far, history=history,
+                          keep_evaluations=args.keep_evaluations, **backend)
     finally:
         signal.signal(signal.SIGTERM, previous)
         if stop_ray:
