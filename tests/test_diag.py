@@ -106,9 +106,11 @@ def test_command_flips_split_at_the_levels_midpoint():
 def test_trace_fast_one_row_per_board_height_and_seed(wipe, tmp_path):
     run, _ = wipe
     out = diag(tmp_path, "trace-fast", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
-               "--board-raise", "0,0.02", "--seeds", "1000", *SHORT)
+               "--board-raise", "0,0.02", "--seeds", "1000", "--steps", "0-9", *SHORT)
     assert [(r["board_raise"], r["seed"]) for r in out["rows"]] == [(0.0, 1000), (0.02, 1000)]
     for r in out["rows"]:
+        assert [s["t"] for s in r["steps"]] == [0, 4, 8]  # the window, one row per plan
+        assert all(s["believed"] in ("pick", "approach", "wiping", "done") for s in r["steps"])
         assert 0 <= r["pressing_steps"] <= HORIZON
         if r["pressing_steps"]:
             assert 0.0 <= r["contact_prob"] <= 1.0 and 0.0 <= r["at_bound"] <= 1.0 and r["F_n"] > 3.0

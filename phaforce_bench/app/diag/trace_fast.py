@@ -1,10 +1,12 @@
 """Does the Fast corrector absorb a raised board? Per episode, over the steps the sponge presses the board
 (F_n > 3 N): the median F_n, the median believed phase and contact probability, the Fast offset xi_t along the
 TCP's z (the integrator of phaforce_bench/core/fast.py, bounded at 5 cm) and how often it is at its bound, and the
-slow plan's command height against the demonstrations' (board_raise 0) for the same seed.
+slow plan's command height against the demonstrations' (board_raise 0) for the same seed. `--steps 440-560`
+also prints every 4th control step of that window: F_n, p_c, the believed phase, Fast's residual delta_xi_z and the
+integrated offset xi_z, where a wipe's contact is lost.
 
     phaforce-bench diag trace-fast --checkpoint results/cpu/runs/phaforce_wipe-id/policy.pt --task wipe-id \\
-        --board-raise 0,0.02,0.04 --seeds 1000,1001
+        --board-raise 0,0.02,0.04 --seeds 1000,1001 [--steps 440-560]
 """
 
 import numpy as np
@@ -14,9 +16,28 @@ from phaforce_bench.app.diag.wiping import pressing
 from phaforce_bench.core.fast import MAX_OFFSET_TRANSLATION
 
 
+STEP_EVERY = 4  # control steps between printed rows of --steps: one per plan (f_c / f_s)
+
+
 def add_arguments(p):
+    from phaforce_bench.app.diag.probe import seed_list
+
     add_probe_arguments(p, seeds="1000,1001")
     add_board_raise_argument(p)
+    p.add_argument("--steps", type=seed_list, metavar="START-END",
+                   help="also the per-step trace of this window of control steps (every 4th), e.g. 440-560")
+
+
+def step_rows(spec, ep, rec, steps):
+    """Every STEP_EVERY-th step of `steps` within the episode: F_n, p_c, believed phase, delta_xi_z and xi_z (mm)."""
+    force, _ = pressing(ep)
+    rows = []
+    for t in [s for s in steps if s < ep.length][::STEP_EVERY]:
+        belief, xi, dxi = rec["phase_belief"][t], rec["offset"][t], rec["delta_xi"][t]
+        rows.append({"t": int(t), "F_n": float(force[t]), "contact_prob": rec["contact_prob"][t],
+                     "believed": spec.phase_names[int(np.argmax(belief))] if belief is not None else None,
+                     "delta_xi_z_mm": 1000 * float(dxi[2]), "xi_z_mm": 1000 * float(xi[2]) if xi is not None else None})
+    return rows
 
 
 def fast_row(spec, board_raise, seed, ep, rec):
@@ -49,11 +70,19 @@ def main(args):
             ep, rec = probe.episode(seed, board_raise=r)
             row = fast_row(probe.spec, r, seed, ep, rec)
             rows.append(row)
+            if args.steps:
+                row["steps"] = step_rows(probe.spec, ep, rec, args.steps)
             if row["pressing_steps"] == 0:
                 print(f"| {r} | {seed} | {row['success']} | 0 | - | - | - | - | - | - |")
                 continue
             print(f"| {r} | {seed} | {row['success']} | {row['pressing_steps']} | {row['F_n']:.1f} | "
                   f"{row['wiping_belief']:.0%} | {row['contact_prob']:.2f} | {row['xi_z_cm']:+.2f} | "
                   f"{row['at_bound']:.0%} | {row['slow_z']:.3f} |", flush=True)
+    for row in rows:
+        for s in row.get("steps", []):
+            p_c = "-" if s["contact_prob"] is None else f"{s['contact_prob']:.2f}"
+            xi = "-" if s["xi_z_mm"] is None else f"{s['xi_z_mm']:+.2f}"
+            print(f"  board_raise {row['board_raise']} seed {row['seed']} t {s['t']:4d}: F_n {s['F_n']:5.1f} N, p_c "
+                  f"{p_c}, believed {s['believed']}, delta_xi_z {s['delta_xi_z_mm']:+.2f} mm, xi_z {xi} mm")
     probe.close()
     write_rows(args, rows)
