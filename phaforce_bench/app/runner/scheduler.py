@@ -42,8 +42,10 @@ def watch_runner(poll_s=0.5):
     this job's process group, its own workers included, with SIGKILL, as the runner got: every command leaves whole
     files only. A daemon thread; nothing happens in any other process."""
     pid = os.environ.pop(RUNNER_PID, None)  # popped: the processes this job starts are not the runner's jobs
-    if not pid or not pid.isdigit() or os.getppid() != int(pid) or os.getpgrp() != os.getpid():
+    if not pid or not pid.isdigit() or os.getpgrp() != os.getpid():
         return
+    if os.getppid() != int(pid):  # the runner died before this job got here (a start slowed by a loaded machine)
+        os.killpg(os.getpgrp(), signal.SIGKILL)
 
     def watch():
         while os.getppid() == int(pid):
