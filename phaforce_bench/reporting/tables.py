@@ -243,11 +243,10 @@ def change_table(before, after, labels=("before", "after"), profile=None):
                   csv_columns=["method", "task", "sr_before", "seeds_before", "sr_after", "seeds_after", "change",
                                "rank_before", "rank_after"])
     for task in TASKS:
-        both = [m for m in methods if task in a[m] and task in b[m]]
-        sr = {name: {m: _sr(rs[m][task])[2]["sr"] for m in both} for name, rs in (("b", b), ("a", a))}
-        rank_b, rank_a = _ranks(sr["b"]), _ranks(sr["a"])
-        for m in both:
-            (cell_b, _, vb), (cell_a, _, va) = _sr(b[m][task]), _sr(a[m][task])
+        cells = {m: (_sr(b[m][task]), _sr(a[m][task])) for m in methods if task in a[m] and task in b[m]}
+        rank_b = _ranks({m: vb["sr"] for m, ((_, _, vb), _) in cells.items()})
+        rank_a = _ranks({m: va["sr"] for m, (_, (_, _, va)) in cells.items()})
+        for m, ((cell_b, _, vb), (cell_a, _, va)) in cells.items():
             label = row_label(m, a[m], [task], seeded)
             table.add([label, TASK_LABELS[task], cell_b, cell_a, f"{va['sr'] - vb['sr']:+.0f}",
                        f"{rank_b[m]} -> {rank_a[m]}"],

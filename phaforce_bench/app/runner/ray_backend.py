@@ -18,7 +18,7 @@ Ray is an optional extra (`pip install -e ".[ray]"`), imported only here.
 import os
 import subprocess
 
-from phaforce_bench.app.runner.scheduler import RUNNER_PID, command
+from phaforce_bench.app.runner.scheduler import RUNNER_PID, command, job_settings
 
 RAY_EXTRA = 'pip install -e ".[ray]"'
 
@@ -78,7 +78,7 @@ class RayJob:
 def launcher(ray):
     """The scheduler's launch(job, logfile) for Ray: the job as a task asking for its slots as CPUs."""
     remote = ray.remote(_job_in_worker)
-    env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = job_settings()  # not this process's whole environment: a node has its own PATH and home
     if os.environ.get("PYTHONPATH"):
         env["PYTHONPATH"] = os.environ["PYTHONPATH"]
     cwd = os.getcwd()
