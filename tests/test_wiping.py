@@ -11,6 +11,7 @@ from phaforce_bench.core.rollout import label_agreement, rollout_expert
 from phaforce_bench.core.teacher_replay import contact_prob_from_wrench, replay_open_loop, replay_with_teacher
 from robosuite_tasks.wiping.constants import MARKER_RGBA, OOD_BOARD_RAISE, SPONGE_HALF_SIZE
 from robosuite_tasks.wiping.env import sliding_friction
+from robosuite_tasks.wiping.expert import FORCE_TARGET_RANGE
 from robosuite_tasks.wiping.labels import label_wiping
 from robosuite_tasks.wiping.metrics import wiping_metrics, wiping_score
 from robosuite_tasks.wiping.spec import WIPE_ID, WIPE_OOD
@@ -270,8 +271,13 @@ def _check_expert_episode(ep):
     assert not any(e["unstable"] for e in ep.evaluations)
     assert np.all(np.diff(ep.expert_phase) >= 0) and set(ep.expert_phase) == {0, 1, 2, 3}
     m = own_metrics(ep)
-    assert 15.0 < m["mean_normal_force"] < 22.0  # the paper's demonstrations: 18.7 N
-    assert m["over_pressure_ratio"] < 0.05 and m["under_pressure_ratio"] < 0.05
+    assert FORCE_TARGET_RANGE[0] < m["mean_normal_force"] < FORCE_TARGET_RANGE[1]  # the demonstrations: 18.3 N
+    assert m["over_pressure_ratio"] < 0.35 and m["under_pressure_ratio"] < 0.05
+    # Each stroke at its own force, as a teleoperator's wanders: Fast's teacher alpha_z (F_z* - F_z) then varies
+    # over the demonstration frames, and its dependence on the wrench can be learned (at one regulated force,
+    # 19 +- 0.9 N, the teacher was a constant and the learned corrector one too).
+    normal = -ep.signals["wrench"][label_wiping(ep.signals, ep.geometry)[1] == WIPING, 2]
+    assert normal.std() > 3.0
 
 
 def test_the_labeller_agrees_with_the_experts_phase_from_recorded_signals_only(demo):
@@ -304,7 +310,8 @@ def test_the_demonstration_replayed_open_loop_on_the_raised_board_over_presses(o
     m = own_metrics(replay.episode)
     assert m["mean_normal_force"] > 25.0
     assert m["over_pressure_ratio"] > 0.5
-    assert not replay.episode.success  # the over-pressed sponge sticks to the board (paper: DP SR 0)
+    # Whether the over-pressed strokes stall depends on the demonstration's own stroke forces (10-28 N): over 20
+    # seeds 6 replays of 20 still finish (`phaforce-bench validity --tasks wipe-ood`, BENCHMARKS.md), this one too.
     assert not any(e["unstable"] for e in replay.episode.evaluations)
 
 

@@ -38,7 +38,11 @@ DONE_STEPS = 12  # 0.5 s held in `done` before the expert reports done
 
 CONTACT_FORCE = 3.0  # N of -F_z: the probing descent has reached the board
 RELEASE_FORCE = 1.0  # N of -F_z: the lift-off has broken contact
-FORCE_TARGET = 19.0  # N: the demonstrations' normal force (the paper's demos average 18.7 N)
+# N: each stroke's normal force, drawn uniformly per stroke (mean 19 N; the paper's demos average 18.7 N). A
+# teleoperator's force wanders; one that never did would leave Fast's teacher alpha_z (F_z* - F_z) a constant on
+# every demonstration frame (at 19 +- 1.5 N it is -0.35 mm per step), and nothing to learn its dependence on the
+# wrench from. The spread also matches the paper's DP on Wipe-ID (over-pressure > 25 N 21.5 % of the time).
+FORCE_TARGET_RANGE = (10.0, 28.0)
 FORCE_GAIN = 0.3  # fraction of the force error corrected per step (integral force control on z)
 PRESS_STEPS = 12  # 0.5 s to build up the wiping force before the first stroke
 # Zig-zag in the board frame: three lanes along board y, 5 cm apart; each lane's 8 cm swath overlaps the next.
@@ -99,8 +103,11 @@ class WipingExpert(ScriptedExpert):
     def _regulate_force(self, obs):
         """Integral force control: deepen the target while under-pressing, withdraw while over-pressing."""
         normal_force = -float(obs["wrench"][2])  # F_n = -F_z
-        self.cmd[2] -= FORCE_GAIN * (FORCE_TARGET - normal_force) / self.k_z
+        self.cmd[2] -= FORCE_GAIN * (self.force_target - normal_force) / self.k_z
         return normal_force
+
+    def _draw_force_target(self):
+        self.force_target = float(self.rng.uniform(*FORCE_TARGET_RANGE))
 
     # -------------------------------------------------------------- machine
     def _act(self, obs):
@@ -142,6 +149,7 @@ class WipingExpert(ScriptedExpert):
         elif stage == "probe":
             if -obs["wrench"][2] > CONTACT_FORCE:
                 self.phase, self.stage, self.count = "wiping", "press", 0
+                self._draw_force_target()
             else:
                 self.cmd[2] -= PROBE_SPEED / CONTROL_FREQ
         elif stage == "press":
@@ -154,6 +162,7 @@ class WipingExpert(ScriptedExpert):
             goal = np.array((*self.waypoints[self.target], self.cmd[2]))
             if self._move(goal, WIPE_SPEED):
                 self.target += 1
+                self._draw_force_target()
                 if self.target == len(self.waypoints):
                     self.stage = "release"
         elif stage == "release":
