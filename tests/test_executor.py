@@ -68,6 +68,18 @@ def test_a_fast_residual_is_integrated_and_composed_on_the_slow_pose_in_the_tcp_
     assert rec["executed_action"][-1][2] < rec["slow_action"][-1][2]  # +z_TCP is down in the world
 
 
+def test_the_corrector_sees_the_slow_pose_with_its_standing_offset_the_pose_commanded_before_its_correction(env):
+    # In the demonstrations a corrector trains on there is no offset: the command it sees is the one executed.
+    step = np.array([0.0, 0.0, 1e-4, 0.0, 0.0, 0.0])
+    seen = []
+    policy = ChunkPolicy(lambda obs, slow, k: seen.append(np.array(slow)) or FastOutput(delta_xi=step, contact_prob=1.0))
+    _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=8)
+    np.testing.assert_array_equal(seen[0], rec["slow_action"][0])  # no offset yet: the bare slow pose
+    for t in range(1, 8):
+        np.testing.assert_allclose(seen[t], compose_residual(rec["slow_action"][t], rec["offset"][t - 1]), atol=1e-12)
+        assert seen[t][2] < rec["slow_action"][t][2]  # the standing offset (down) is in what it sees
+
+
 def test_an_absolute_fast_action_replaces_the_slow_one(env):
     policy = ChunkPolicy(lambda obs, slow, k: FastOutput(action=np.asarray(slow) + [0, 0, 0.01, 0, 0, 0, 0, 0]))
     _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=6)

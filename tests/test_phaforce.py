@@ -207,9 +207,11 @@ def test_the_variants_differ_only_by_config():
     diffs = {m: sorted(k for k in base if configs[m][k] != base[k]) for m in VARIANTS}
     assert diffs == {"phaforce": [], "phaforce_wo_pb": ["method", "phase_belief"],
                      "phaforce_wo_ori": ["fusion", "method"], "phaforce_wo_fast": ["method", "use_fast"]}
-    for m in VARIANTS[1:]:  # no method code of their own (w/o Fast declares the run it is derived from), only rows
+    # no method code of their own, only rows (w/o Fast declares the run it is derived from, and that without Fast it
+    # emits no residual: the executor's version 3 changed nothing for it)
+    for m in VARIANTS[1:]:
         assert set(vars(method_class(m))) <= {"__module__", "__doc__", "name", "config_class", "__qualname__",
-                                              "derived_from", "label", "table_order", "tables"}
+                                              "derived_from", "residual_corrector", "label", "table_order", "tables"}
 
 
 # --------------------------------------------------------------------------- CAP labels and staged training

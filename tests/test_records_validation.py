@@ -82,10 +82,10 @@ def test_a_truncated_summary_is_named(tmp_path, capsys, verb):
                                               ("executor_version", "executor", "'executor'")])
 def test_tables_refuse_records_of_different_task_or_executor_versions_as_the_leaderboard_does(tmp_path, capsys, key,
                                                                                                label, what):
-    write_summary(tmp_path, "eval_dp_charger")
+    write_summary(tmp_path, "eval_phaforce_wo_pb_charger", run={**RUN, "method": "phaforce_wo_pb"})
     write_summary(tmp_path, "eval_phaforce_charger", run={**RUN, "method": "phaforce", key: "3"})
     err = refused(capsys, "tables", tmp_path, "cannot merge", f"{label} {what} is version")
-    assert "eval_dp_charger.summary.json" in err and "eval_phaforce_charger.summary.json" in err
+    assert "eval_phaforce_wo_pb_charger.summary.json" in err and "eval_phaforce_charger.summary.json" in err
 
 
 @pytest.mark.parametrize("verb", ["tables", "leaderboard"])
@@ -148,3 +148,20 @@ def test_validity_refuses_episodes_whose_last_seed_is_out_of_range_before_any_ep
     assert main(["validity", "--tasks", "charger", "--seed", str(MAX_SEED), "--episodes", "2"]) == 2
     err = capsys.readouterr().err
     assert "--seed" in err and str(MAX_SEED + 1) in err
+
+
+def test_executor_v2_records_of_methods_without_a_residual_corrector_carry_over_to_v3(tmp_path, capsys):
+    from phaforce_bench.lib.version import comparable_versions
+
+    for method in ("dp", "dp_force", "rdp", "phaforce_wo_fast"):  # nothing they execute changed in version 3
+        assert comparable_versions({**RUN, "method": method, "executor_version": 2}, "executor_version") == {"2", "3"}
+    for method in ("phaforce", "phaforce_wo_pb", "phaforce_wo_ori", "someone-elses-method"):
+        assert comparable_versions({**RUN, "method": method, "executor_version": 2}, "executor_version") == {"2"}
+    assert comparable_versions({**RUN, "executor_version": 1}, "executor_version") == {"1"}  # 1 -> 2 changed all
+    assert comparable_versions({**RUN, "task_version": "2"}, "task_version") == {"2"}
+    # DP's version-2 trials merge with PhaForce's of version 2 and of version 3, not the two PhaForce sets together
+    write_summary(tmp_path, "eval_dp_charger")
+    write_summary(tmp_path, "eval_phaforce_charger", run={**RUN, "method": "phaforce", "executor_version": 3})
+    assert main(["tables", str(tmp_path), "--out", str(tmp_path / "t")]) == 0
+    write_summary(tmp_path, "eval_phaforce_wo_pb_charger", run={**RUN, "method": "phaforce_wo_pb"})
+    refused(capsys, "tables", tmp_path, "cannot merge", "executor 'executor' is version")

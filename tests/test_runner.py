@@ -321,12 +321,15 @@ def test_a_results_folder_of_another_profile_or_version_is_refused(tmp_path):
     with pytest.raises(ValueError, match="policy_profile = 'quick'.*another --out"):
         check_results_folder(tmp_path, cpu)
     (tmp_path / "eval").mkdir()
-    summary = tmp_path / "eval" / "eval_dp_wipe-id.summary.json"
     from phaforce_bench.core.registry import get_task
-    summary.write_text(json.dumps({"run": {"method": "dp", "task": "wipe-id", "task_version": get_task("wipe-id").version,
-                                           "executor_version": EXECUTOR_VERSION - 1},
-                                   "results": {"trials": 1, "successes": 0}}))  # valid but for its version
-    with pytest.raises(ValueError, match=f"eval_dp_wipe-id.summary.json: evaluated with executor_version "
+    for method in ("dp", "phaforce"):
+        summary = tmp_path / "eval" / f"eval_{method}_wipe-id.summary.json"
+        summary.write_text(json.dumps({"run": {"method": method, "task": "wipe-id", "task_version":
+                                               get_task("wipe-id").version, "executor_version": EXECUTOR_VERSION - 1},
+                                       "results": {"trials": 1, "successes": 0}}))  # valid but for its version
+        if method == "dp":  # version 3 changed only what a residual corrector sees: DP's trials carry over
+            check_results_folder(tmp_path, quick)
+    with pytest.raises(ValueError, match=f"eval_phaforce_wipe-id.summary.json: evaluated with executor_version "
                                          f"{EXECUTOR_VERSION - 1}, this code has {EXECUTOR_VERSION}"):
         check_results_folder(tmp_path, quick)
     from phaforce_bench.app.cli import main

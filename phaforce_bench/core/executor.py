@@ -35,8 +35,9 @@ from phaforce_bench.core.rollout import rollout
 
 
 # Bumped when a change to the executor changes what a trained policy does: results of different versions do not
-# compare. 2: the start hold keeps a held object squeezed (version 1 released the plug; BENCHMARKS.md).
-EXECUTOR_VERSION = 2
+# compare (lib/version.py says which older records carry over). 2: the start hold keeps a held object squeezed
+# (version 1 released the plug; BENCHMARKS.md). 3: a residual corrector sees the slow pose with its standing offset.
+EXECUTOR_VERSION = 3
 
 
 @dataclass
@@ -119,7 +120,12 @@ class SlowFastActor:
         slow, index = self._slow_action()
         executed, out = slow, None
         if self.policy.has_corrector:  # Fast corrector, f_c
-            out = self.policy.correct(self._policy_obs([obs], 1), slow, index, self.chunk)
+            # The corrector sees the pose commanded before its new correction, T_slow o Delta T_{t-1}: in the
+            # demonstrations it trains on there is no offset, so the command it saw was the one executed, and a
+            # plan-to-TCP gap meant the contact's compression (F / K). Handing it the bare slow pose would make
+            # that gap grow with its own offset, a force it reads but that is not there.
+            commanded = self.integrator.compose(slow) if self.integrator.offset.any() else slow
+            out = self.policy.correct(self._policy_obs([obs], 1), commanded, index, self.chunk)
             if out is not None and out.action is not None:
                 executed = np.asarray(out.action, dtype=np.float64)
             elif out is not None and out.delta_xi is not None:

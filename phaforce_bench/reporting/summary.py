@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from phaforce_bench.lib.stats import wilson_interval
-from phaforce_bench.lib.version import recorded_version
+from phaforce_bench.lib.version import comparable_versions, recorded_version
 
 SUMMARY_SUFFIX = ".summary.json"
 TRIALS_SUFFIX = ".jsonl"
@@ -221,14 +221,18 @@ def check_versions(records):
         seen = {}
         for path, run, _ in records:
             what = run["task"] if key == "task_version" else label
-            version = recorded_protocol(run) if key == "protocol" else recorded_version(run, key)
-            first = seen.setdefault(what, (version, path))
-            if first[0] != version:
+            if key == "protocol":
+                versions, shown = {recorded_protocol(run)}, recorded_protocol(run)
+            else:  # compared by the versions each is comparable under, named as recorded
+                versions, shown = comparable_versions(run, key), recorded_version(run, key)
+            first = seen.setdefault(what, [versions, shown, path])
+            first[0] = first[0] & versions  # what every record so far compares under
+            if not first[0]:
                 if key == "protocol":
-                    raise RecordError(f"cannot merge: the trials counted {first[0]} in {first[1]} and {version} in "
+                    raise RecordError(f"cannot merge: the trials counted {first[1]} in {first[2]} and {shown} in "
                                       f"{path}; results of different protocols do not compare")
-                raise RecordError(f"cannot merge: {label} {what!r} is version {first[0]} in {first[1]} and version "
-                                  f"{version} in {path}; results of different versions do not compare")
+                raise RecordError(f"cannot merge: {label} {what!r} is version {first[1]} in {first[2]} and version "
+                                  f"{shown} in {path}; results of different versions do not compare")
 
 
 def success_percent(results):

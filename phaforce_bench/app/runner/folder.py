@@ -26,7 +26,7 @@ import socket
 from pathlib import Path
 
 from phaforce_bench.reporting.summary import RESULTS, RUN, SUMMARY_GLOB, RecordError, read_summary, trials_path
-from phaforce_bench.lib.version import recorded_version
+from phaforce_bench.lib.version import comparable_versions, recorded_version
 
 LOCK_FILE = ".run.lock"
 # What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
@@ -136,7 +136,7 @@ def _check_evaluation(summary, profile, trials=None, seed=None):
         raise ValueError(f"{summary}: no task_version in its run record: its trials are not comparable with new "
                          f"ones; move {summary.parent.parent} aside or use another --out")
     for key, now in (("task_version", get_task(run["task"]).version), ("executor_version", EXECUTOR_VERSION)):
-        if recorded_version(run, key) != str(now):
+        if str(now) not in comparable_versions(run, key):
             raise ValueError(f"{summary}: evaluated with {key} {recorded_version(run, key)}, this code has {now}: "
                              f"its trials are not comparable with new ones; move {summary.parent.parent} aside or "
                              f"use another --out")

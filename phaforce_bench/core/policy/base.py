@@ -216,6 +216,9 @@ class Policy(nn.Module):
     name = ""
     config_class = PolicyConfig
     has_corrector = False
+    # Whether its corrector emits residual twists delta_xi (integrated and composed on the slow pose by the executor)
+    # rather than absolute actions or nothing: executor version 3 changed only what such a corrector is shown.
+    residual_corrector = False
     # Optional SequenceDataset fields the method trains on, beyond obs / action / action_is_pad:
     # "labels" (contact, phase), "label_targets" (contact_target, phase_target), "wrench_future".
     dataset_fields: tuple = ()

@@ -20,7 +20,8 @@ from phaforce_bench.lib.spec import ALPHA
 # Per-channel unit of c_t: alpha_i x 10 N (x y z) or x 0.5 N m (roll pitch yaw), i.e. the teacher's step at a
 # typical contact load: 0.5 mm and 0.015 rad per control step.
 RESIDUAL_SCALE = torch.tensor(ALPHA * ([10.0] * 3 + [0.5] * 3), dtype=torch.float32)
-HISTORY_POSITION_UNIT = 0.01  # m: h_t^slow positions are given relative to the TCP, in cm
+HISTORY_POSITION_UNIT = 0.01  # m: h_t^slow positions are given relative to the TCP, in cm (the gap to the commanded
+# pose, which at test includes Fast's standing offset: modeling_phaforce.py)
 
 
 def slow_history_features(action_history, width, proprio):

@@ -12,7 +12,11 @@ same networks as the full method's.
 
 At test time the executor calls plan() at f_s (CAP is recomputed on the planner's frames) and correct() at
 f_c: CAP on the current frame, then Fast's c_t routed to delta_xi_t, integrated and composed by the executor
-(T_t = T_slow o Delta T_fast). The phase belief used (uniform for w/o PB) is what correct() reports.
+(T_t = T_slow o Delta T_fast). The phase belief used (uniform for w/o PB) is what correct() reports. The pose that
+correct() is handed, and keeps as h_t^slow, is the slow pose with Fast's standing offset (T_slow o Delta T_{t-1}):
+the command as the demonstrations' h_t^slow was, executed. With the bare slow pose, the plan-to-TCP gap (in
+contact, the compression F / K, which Fast learns to read) grew with Fast's own offset: a wiping corrector that
+read most of the force there withdrew past its target and left the board (BENCHMARKS.md, wiping study, 4th session).
 """
 
 import numpy as np
@@ -42,6 +46,7 @@ class PhaForcePolicy(Policy):
     tables = ("main", "wiping", "ablation")
     config_class = PhaForceConfig
     has_corrector = True  # CAP runs at f_c in every variant (it schedules Fast and is recorded); Fast when use_fast
+    residual_corrector = True  # Fast's delta_xi_t
     dataset_fields = ("label_targets", "teacher_targets", "action_history")
 
     def __init__(self, config, shapes, task=None):
@@ -208,6 +213,7 @@ class PhaForceWoFast(PhaForcePolicy):
     table_order = 60
     tables = ("wiping", "ablation")  # the paper's wiping tables list w/o Fast too
     config_class = PhaForceWoFastConfig
+    residual_corrector = False
     derived_from = PhaForcePolicy.name  # its two stages are PhaForce's, bit for bit: see without_fast
 
 
