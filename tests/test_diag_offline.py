@@ -107,6 +107,7 @@ def test_mechanisms_of_a_phaforce_run_on_its_held_out_demos(smoke_run, tmp_path,
     assert record["steps"] > 0 and 0.0 <= record["alpha"] <= 2.0  # alpha clipped to [ALPHA_MIN, ALPHA_MAX]
     assert math.isnan(record["contact_auc_future"]) or 0.0 <= record["contact_auc_future"] <= 1.0
     assert record["fast_rel_l1"] >= 0.0  # PhaForce has its Fast corrector: measured against the teacher
+    assert set(record["fast_wrench_gain"]) == {"x", "y", "z", "yaw"}  # usb's routed channels (search x y yaw, insert z)
     assert record["command"].startswith("phaforce-bench diag mechanisms --run ")
     assert cli(["diag", "mechanisms", "--table", str(out)]) == 0
     assert table_rows(capsys.readouterr().out)[0][0] == "usb"
@@ -142,3 +143,37 @@ def test_mechanisms_refuses_what_it_cannot_measure(tmp_path, capsys):
     rdp = ROOT / "results" / "rdp" / "mechanisms_usb.json"
     assert cli(["diag", "mechanisms", "--table", str(phaforce), str(rdp)]) == 2
     assert "PhaForce and RDP measurements mixed" in capsys.readouterr().err
+
+
+def test_the_fast_wrench_gain_is_one_for_a_corrector_that_is_its_teacher_and_zero_for_a_constant_one():
+    import numpy as np
+    import torch
+
+    from phaforce_bench.app.diag.phaforce_mechanisms import wrench_gains
+    from phaforce_bench.lib.spec import ALPHA, force_tracking_teacher
+
+    teacher = force_tracking_teacher(-12.0)
+
+    class Identity:
+        def normalize(self, key, x):
+            return x
+
+    class Probe:  # routes z in its one phase; its Fast reads the newest wrench sample, or nothing
+        normalizer, subspace_masks = Identity(), torch.tensor([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+        task = type("Task", (), {"teacher_targets": staticmethod(lambda w: teacher(w)[None])})
+
+        def __init__(self, reads_wrench):
+            self.reads_wrench = reads_wrench
+
+        def channel_residual(self, wrench, proprio, proprio_raw, history, p_c, belief):
+            c = torch.zeros(len(wrench), 6)
+            c[:, 2] = ALPHA[2] * (wrench[:, -1, 2] + 12.0) if self.reads_wrench else -3e-4
+            return c
+
+    wrench = torch.randn(50, 36, 6) * 3 - torch.tensor([0.0, 0.0, 18.0, 0.0, 0.0, 0.0])
+    p_c, belief = torch.ones(50), torch.ones(50, 1)
+    for reads, expected in ((True, 1.0), (False, 0.0)):
+        fast, taught = wrench_gains(Probe(reads), wrench, None, None, None, p_c, belief)[2]
+        assert fast / taught == pytest.approx(expected, abs=1e-5)
+    p_c[:] = 0.2  # CAP off contact: the channel is not routed, nothing is measured
+    assert wrench_gains(Probe(True), wrench, None, None, None, p_c, belief)[2] == (0.0, 0.0)
