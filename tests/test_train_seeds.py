@@ -107,5 +107,14 @@ def test_a_toy_study_with_two_training_seeds_trains_two_policies_and_tabulates_b
     assert [r["run"]["train_seed"] for r in runs] == [0, 1]
     assert runs[0]["run"]["config_hash"] == runs[1]["run"]["config_hash"]  # one recipe
     assert runs[0]["run"]["checkpoint_sha256"] != runs[1]["run"]["checkpoint_sha256"]  # two trainings
+    tables = tmp_path / "tables"
+    tables.mkdir(exist_ok=True)
+    # an earlier report's table whose records were since moved aside, and another command's table
+    (tables / ".report_tables").write_text("main\npaired_phaforce\n")
+    for name in ("paired_phaforce", "change"):
+        (tables / f"{name}.md").write_text("| old |\n")
     text = write_report(tmp_path, profile)
     assert "DP (2 seeds)" in text
+    assert not (tables / "paired_phaforce.md").exists()  # no table outlives its records
+    assert (tables / "change.md").exists() and (tables / "main.md").exists()
+    assert "main" in (tables / ".report_tables").read_text().split()

@@ -89,6 +89,20 @@ def copy_configs(out):
             copy.unlink()
 
 
+REPORT_TABLES = ".report_tables"  # in tables/: the names of the tables the last report wrote, one per line
+
+
+def _remove_stale_tables(folder, written):
+    """Remove the tables an earlier report wrote that this one did not (their records moved aside, say), so no table
+    outlives its records; tables other commands wrote there (`tables --against`'s change) are not the report's."""
+    manifest = folder / REPORT_TABLES
+    before = manifest.read_text().split() if manifest.exists() else []
+    for name in sorted(set(before) - set(written)):
+        for suffix in (".md", ".csv", ".tex"):
+            (folder / f"{name}{suffix}").unlink(missing_ok=True)
+    atomic_write_text(manifest, "".join(f"{name}\n" for name in written))
+
+
 def write_report(out, profile):
     """Tables and summary.md from out/eval's records; returns the summary's Markdown ("" without records)."""
     out = Path(out)
@@ -101,6 +115,7 @@ def write_report(out, profile):
         ours, paper = all_tables(summaries, profile.policy_profile, outcomes)
     except RecordError as e:
         raise ValueError(f"{out}: {e}") from None
+    written = [t.name for t in ours + paper]
     write_tables(ours + paper, out / "tables")
     (out / "plots").mkdir(exist_ok=True)
     evaluated = {m for m, p in summaries if p == profile.policy_profile}  # the SR bars: every method evaluated
@@ -116,8 +131,10 @@ def write_report(out, profile):
     parts += ["## The paper (real robot), for comparison\n"] + [f"{t.caption}\n\n{to_markdown(t)}\n" for t in paper]
     for param, table in sweep_tables(out, profile):
         write_tables([table], out / "tables")
+        written.append(table.name)
         plot_sweep(table, param, out / "plots" / f"{table.name}.png")
         parts += [f"## Sweep: {table.caption}\n\n{to_markdown(table)}\n"]
+    _remove_stale_tables(out / "tables", written)
     text = "\n".join(parts)
     atomic_write_text(out / "summary.md", text)
     return text
