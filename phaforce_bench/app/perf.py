@@ -3,6 +3,9 @@
 Run with `phaforce-bench perf`; figures go to BENCHMARKS.md with date, command and machine.
 Goals on a 2-core CPU: physics-only >= 240 control steps/s (10x real time at f_c = 24 Hz) and
 three 84x84 cameras >= 24 control steps/s (real time).
+
+`perf --substeps [--tasks ...]`: per task, the env's physics substep rate against raw `mujoco.mj_step` on the
+same model and states (issue 24's goal: a ratio >= 0.7 on every task).
 """
 
 import time
@@ -69,6 +72,106 @@ def format_perf(results):
         f"| three {size}x{size} cameras, control steps/s, fast settings | {results['three_camera_steps_per_s_fast']:.1f} | >= 24 |",
         f"| three {size}x{size} cameras, control steps/s, default settings | {results['three_camera_steps_per_s_default']:.1f} | |",
     ])
+
+
+SUBSTEP_GOAL = 0.7  # issue 24: the env's substep rate at least 70 % of raw mj_step's
+
+
+def _expert_actions(env, spec, steps, seed):
+    """The actions of `spec`'s expert on episode `seed`, at most `steps` control steps: the arm in contact, as in
+    the tasks' data and evaluations."""
+    from phaforce_bench.core.rollout import rollout_expert
+
+    return rollout_expert(env, spec, seed, record_images=False, max_steps=steps).actions
+
+
+def _replay_states(env, actions, seed):
+    """The MuJoCo integration state (qpos, qvel, act, ctrl, ...) at the start of each control step of the
+    replayed `actions`: (T, S)."""
+    import mujoco
+
+    m, d = env.sim.model._model, env.sim.data._data
+    kind = mujoco.mjtState.mjSTATE_INTEGRATION
+    states = np.empty((len(actions), mujoco.mj_stateSize(m, kind)))
+    env.reset(seed=seed)
+    for i, a in enumerate(actions):
+        mujoco.mj_getState(m, d, states[i], kind)
+        env.step(a)
+    return states
+
+
+def _env_seconds(env, actions, seed):
+    """Seconds spent in env.step over the replayed `actions` (the reset untimed)."""
+    env.reset(seed=seed)
+    total = 0.0
+    for a in actions:
+        start = time.perf_counter()
+        env.step(a)
+        total += time.perf_counter() - start
+    return total
+
+
+def _raw_seconds(model, states, n_substeps):
+    """Seconds of raw mj_step: n_substeps steps from each of `states`, on a fresh MjData of the same model."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    kind = mujoco.mjtState.mjSTATE_INTEGRATION
+    total = 0.0
+    for state in states:
+        mujoco.mj_setState(model, data, state, kind)
+        start = time.perf_counter()
+        for _ in range(n_substeps):
+            mujoco.mj_step(model, data)
+        total += time.perf_counter() - start
+    return total
+
+
+def substep_rate(task, steps=240, repeats=5, seed=0):
+    """The env's physics substep rate (substeps per second of env.step, everything a control step does
+    included: n_substeps physics steps with the impedance law, the wrench, the task physics, the observation
+    and evaluate()) and raw mj_step's rate on the same model from the same states, for the expert's episode
+    `seed` of `task` (state mode, no cameras). Env and raw are timed alternately, `repeats` times; the medians
+    of both rates and of their per-repeat ratio (robust to a loaded machine: both halves of a ratio see the
+    same load)."""
+    from phaforce_bench.core.registry import get_task
+
+    spec = get_task(task)
+    env = spec.make_env()
+    try:
+        actions = _expert_actions(env, spec, steps, seed)
+        states = _replay_states(env, actions, seed)
+        n = env.n_substeps * len(actions)
+        env_rates, raw_rates = [], []
+        for _ in range(repeats):
+            env_rates.append(n / _env_seconds(env, actions, seed))
+            raw_rates.append(n / _raw_seconds(env.sim.model._model, states, env.n_substeps))
+    finally:
+        env.close()
+    ratios = np.array(env_rates) / np.array(raw_rates)
+    return {"control_steps": len(actions), "repeats": repeats, "env_substeps_per_s": float(np.median(env_rates)),
+            "raw_mj_step_per_s": float(np.median(raw_rates)), "ratio": float(np.median(ratios)),
+            "ratio_min": float(ratios.min()), "ratio_max": float(ratios.max())}
+
+
+def run_substep_rates(tasks=None, steps=240, repeats=5, seed=0, log=print):
+    from phaforce_bench.core.registry import task_names
+
+    results = {}
+    for task in tasks or task_names():
+        results[task] = substep_rate(task, steps, repeats, seed)
+        log(f"{task}: ratio {results[task]['ratio']:.2f}")
+    return results
+
+
+def format_substep_rates(results):
+    rows = ["| task | control steps | env substeps/s | raw mj_step/s | ratio (median [min, max]) | goal |",
+            "|---|---|---|---|---|---|"]
+    for task, r in results.items():
+        rows.append(f"| {task} | {r['control_steps']} x {r['repeats']} | {r['env_substeps_per_s']:.0f} "
+                    f"| {r['raw_mj_step_per_s']:.0f} | {r['ratio']:.2f} [{r['ratio_min']:.2f}, {r['ratio_max']:.2f}] "
+                    f"| >= {SUBSTEP_GOAL} |")
+    return "\n".join(rows)
 
 
 PERF_TASK = "usb"  # the task a timed network is built for (its K phases; the timings hardly depend on it)
@@ -268,6 +371,13 @@ def add_arguments(p):
     p.add_argument("--train", action="store_true", help="time training (samples/s) in state and image mode instead")
     p.add_argument("--corrector", action="store_true",
                    help="time the f_c corrector calls (PhaForce's CAP and Fast, RDP's decoder) instead")
+    p.add_argument("--substeps", action="store_true",
+                   help="per task, the env's physics substep rate against raw mj_step on the same model and states "
+                        "instead")
+    p.add_argument("--tasks", nargs="*", help="--substeps: the tasks timed (default: every registered task)")
+    p.add_argument("--task-steps", type=COUNT, default=240,
+                   help="--substeps: control steps of the expert's episode replayed per task")
+    p.add_argument("--repeats", type=COUNT, default=5, help="--substeps: timed replays per task (medians)")
     p.add_argument("--methods", nargs="*",
                    help="--plan / --corrector: the methods timed (default dp dp_force / phaforce)")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
@@ -293,6 +403,16 @@ def main(args):
         methods = tuple(args.methods or ("phaforce",))
         record = command_record(run_corrector_latency(methods))
         table = format_corrector_latency(record["results"], methods)
+    elif args.substeps:
+        import sys
+
+        from phaforce_bench.core.registry import get_task
+
+        for name in args.tasks or ():
+            get_task(name)  # an unknown name fails here, listing the known ones, before any timing
+        record = command_record(run_substep_rates(args.tasks, args.task_steps, args.repeats,
+                                                  log=lambda m: print(m, file=sys.stderr)))
+        table = format_substep_rates(record["results"])
     elif args.train:
         if not (args.state_data and args.image_data):
             raise SystemExit("perf --train needs --state-data and --image-data (datasets from phaforce-bench collect)")
