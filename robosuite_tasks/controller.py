@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from phaforce_bench.lib.geometry import quat_slerp
 
@@ -46,8 +47,64 @@ class ImpedanceGains:
         self.stiffness_array = k
 
 
+@njit(cache=True)
+def _impedance_law(p, r, p_cmd, rot_err, jacp, jacr, dof, q, qdot, bias, qpos_adr, k, d, null_proj, k_null, d_null,
+                   q_home, out):
+    """The impedance law of the module docstring, compiled: `out` (7,) = the arm torques.
+
+    p (3,), r (9,, row-major): TCP position and rotation; p_cmd: commanded position; rot_err: the TCP-frame
+    rotation error (mju_subQuat); jacp, jacr (3, nv): the TCP's world Jacobian; dof, qpos_adr: the arm's
+    qvel and qpos addresses; q, qdot, bias: MjData's qpos, qvel, qfrc_bias; k, d (6,): stiffness and damping
+    in the TCP frame; null_proj (7, 7): N^T; k_null, d_null: null-space gains; q_home (7,).
+    """
+    n = dof.shape[0]
+    e = np.empty(6)  # pose error, TCP frame: R^T (p_cmd - p), rotation error
+    v = np.zeros(6)  # TCP twist, TCP frame: R^T J qdot
+    for a in range(3):
+        e[a] = r[a] * (p_cmd[0] - p[0]) + r[3 + a] * (p_cmd[1] - p[1]) + r[6 + a] * (p_cmd[2] - p[2])
+        e[3 + a] = rot_err[a]
+    for j in range(n):
+        qd = qdot[dof[j]]
+        for a in range(3):
+            jp = r[a] * jacp[0, dof[j]] + r[3 + a] * jacp[1, dof[j]] + r[6 + a] * jacp[2, dof[j]]
+            jr = r[a] * jacr[0, dof[j]] + r[3 + a] * jacr[1, dof[j]] + r[6 + a] * jacr[2, dof[j]]
+            v[a] += jp * qd
+            v[3 + a] += jr * qd
+    w = np.empty(6)  # TCP-frame wrench K e - D v, rotated to the world frame below
+    for a in range(6):
+        w[a] = k[a] * e[a] - d[a] * v[a]
+    w_world = np.empty(6)
+    for a in range(3):
+        w_world[a] = r[3 * a] * w[0] + r[3 * a + 1] * w[1] + r[3 * a + 2] * w[2]
+        w_world[3 + a] = r[3 * a] * w[3] + r[3 * a + 1] * w[4] + r[3 * a + 2] * w[5]
+    tau_null = np.empty(n)
+    for j in range(n):
+        tau_null[j] = k_null * (q_home[j] - q[qpos_adr[j]]) - d_null * qdot[dof[j]]
+    for j in range(n):
+        t = bias[dof[j]]
+        for a in range(3):
+            t += jacp[a, dof[j]] * w_world[a] + jacr[a, dof[j]] * w_world[3 + a]
+        for i in range(n):
+            t += null_proj[j, i] * tau_null[i]
+        out[j] = t
+    return out
+
+
+def _index(idx):
+    """A slice for contiguous indices (numpy then gives views, no copies), else the index array."""
+    idx = np.asarray(idx)
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 class CartesianImpedanceController:
     """Tracks an absolute TCP pose target with a compliant Cartesian impedance law.
+
+    The law runs at every physics substep: `compute_torques` makes three MuJoCo calls (the TCP
+    quaternion, its error, the Jacobian, into preallocated buffers) and one compiled function
+    (`_impedance_law`) on views into MjData, with no Python loop and no allocation; the damping and
+    the null-space projector are refreshed once per control period (`set_target`).
 
     Args:
         model, data: the MuJoCo model and data (robosuite's ``sim.model._model`` / ``sim.data._data``).
@@ -60,18 +117,21 @@ class CartesianImpedanceController:
     def __init__(self, model, data, tcp_site, qpos_idx, qvel_idx, actuator_idx, q_home, gains):
         self.model, self.data = model, data
         self.tcp_site = tcp_site
-        self.qpos_idx = np.asarray(qpos_idx)
-        self.qvel_idx = np.asarray(qvel_idx)
+        self.qpos_idx = np.asarray(qpos_idx, dtype=np.int64)
+        self.qvel_idx = np.asarray(qvel_idx, dtype=np.int64)
         self.actuator_idx = np.asarray(actuator_idx)
         self.q_home = np.asarray(q_home, dtype=np.float64)
         self.gains = gains
+        # Views into MjData, valid for its lifetime (MuJoCo never reallocates its arrays).
+        self._xpos = data.site_xpos[tcp_site]
+        self._xmat = data.site_xmat[tcp_site]  # (9,) row-major
+        self._qpos, self._qvel, self._bias = data.qpos, data.qvel, data.qfrc_bias
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._mass = np.zeros((model.nv, model.nv))
-        self._jac = np.zeros((6, len(self.qvel_idx)))
         self._quat_buf = np.zeros(4)
         self._rot_err = np.zeros(3)
-        self._e_tcp = np.zeros(6)
+        self._tau = np.zeros(len(self.qvel_idx))
         self._goal = None  # set by reset(), once the simulation state is computed
 
     def reset(self):
@@ -82,9 +142,9 @@ class CartesianImpedanceController:
 
     def tcp_pose(self):
         """Current TCP position (3,) and quaternion xyzw (4,) in the world frame."""
-        pos = self.data.site_xpos[self.tcp_site].copy()
+        pos = self._xpos.copy()
         quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self.data.site_xmat[self.tcp_site])  # wxyz
+        mujoco.mju_mat2Quat(quat, self._xmat)  # wxyz
         return pos, quat[[1, 2, 3, 0]]
 
     @property
@@ -107,9 +167,7 @@ class CartesianImpedanceController:
 
     def _jacobian(self):
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
-        self._jac[:3] = self._jacp[:, self.qvel_idx]
-        self._jac[3:] = self._jacr[:, self.qvel_idx]
-        return self._jac  # (6, 7), world frame
+        return np.vstack((self._jacp[:, self.qvel_idx], self._jacr[:, self.qvel_idx]))  # (6, 7), world frame
 
     def _refresh_dynamics(self):
         # Once per control period: critical damping per TCP axis from the operational-space
@@ -118,7 +176,7 @@ class CartesianImpedanceController:
         m_arm = self._mass[np.ix_(self.qvel_idx, self.qvel_idx)]
         jac = self._jacobian()
         lam = np.linalg.pinv(jac @ np.linalg.solve(m_arm, jac.T), rcond=1e-4)
-        rot = self.data.site_xmat[self.tcp_site].reshape(3, 3)
+        rot = self._xmat.reshape(3, 3)
         r6 = np.zeros((6, 6))
         r6[:3, :3] = rot
         r6[3:, 3:] = rot
@@ -128,24 +186,14 @@ class CartesianImpedanceController:
 
     def compute_torques(self, i):
         """Arm torques (7,) tracking the interpolated command of substep `i` of the control period."""
-        d = self.data
-        rot = d.site_xmat[self.tcp_site].reshape(3, 3)
-        quat = self._quat_buf
-        mujoco.mju_mat2Quat(quat, d.site_xmat[self.tcp_site])
-        # Pose error in the TCP frame: K and D are diagonal there.
-        e_tcp = self._e_tcp
-        e_tcp[:3] = rot.T @ (self._pos_cmds[i] - d.site_xpos[self.tcp_site])
-        mujoco.mju_subQuat(self._rot_err, self._quat_cmds[i], quat)  # current * exp(err) = command
-        e_tcp[3:] = self._rot_err
-        jac = self._jacobian()
-        qvel = d.qvel[self.qvel_idx]
-        twist = jac @ qvel
-        v_tcp = np.concatenate((rot.T @ twist[:3], rot.T @ twist[3:]))
-        w_tcp = self.gains.stiffness_array * e_tcp - self._damping * v_tcp
-        wrench = np.concatenate((rot @ w_tcp[:3], rot @ w_tcp[3:]))
-        q = d.qpos[self.qpos_idx]
-        tau_null = self.gains.nullspace_stiffness * (self.q_home - q) - self.gains.nullspace_damping * qvel
-        return jac.T @ wrench + self._null_proj @ tau_null + d.qfrc_bias[self.qvel_idx]
+        mujoco.mju_mat2Quat(self._quat_buf, self._xmat)
+        mujoco.mju_subQuat(self._rot_err, self._quat_cmds[i], self._quat_buf)  # current * exp(err) = command
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
+        g = self.gains
+        return _impedance_law(self._xpos, self._xmat, self._pos_cmds[i], self._rot_err, self._jacp, self._jacr,
+                              self.qvel_idx, self._qpos, self._qvel, self._bias, self.qpos_idx, g.stiffness_array,
+                              self._damping, self._null_proj, g.nullspace_stiffness, g.nullspace_damping,
+                              self.q_home, self._tau)
 
     def apply(self, i):
         """Write the arm torques of substep `i` into data.ctrl (MuJoCo clips them to the torque limits)."""

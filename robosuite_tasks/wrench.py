@@ -11,16 +11,56 @@ at f_c) and kept in a ring buffer holding the last H_w samples (`wrench_hist`, o
 """
 
 import numpy as np
+from numba import njit
 
 from phaforce_bench.lib.constants import WRENCH_WINDOW
 
 H_W = WRENCH_WINDOW  # H_w: wrench-history window length in control steps (~1.5 s at 24 Hz)
-GRAVITY = np.array([0.0, 0.0, -9.81])
+GRAVITY_Z = -9.81
+GRAVITY = np.array([0.0, 0.0, GRAVITY_Z])
 
 
-def _cross(a, b):
-    # np.cross costs ~10 us per call (axis handling); this runs at every physics substep.
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+@njit(cache=True)
+def _add_tcp_wrench(sensordata, force_adr, torque_adr, r_site, p_site, r_tcp, p_tcp, com, m_sub, payload_mass,
+                    payload_com_tcp, out):
+    """Add the external wrench at the TCP, TCP frame, to `out` (6,); compiled, it runs at every substep.
+
+    r_site, r_tcp (9,): row-major rotations of the sensor and TCP sites; p_site, p_tcp: their positions;
+    com: the centre of mass of the subtree below the sensor, of mass m_sub; payload: a declared held tool.
+    The sensor reads the parent's (arm's) wrench on the subtree; static balance gives the environment's
+    wrench on it: F_ext = -F_sensor - m g, tau_ext = -tau_sensor - r_com x m g (gravity along -z: m g =
+    (0, 0, m g_z), so r x m g = m g_z (r_y, -r_x, 0)).
+    """
+    f = np.empty(3)
+    t = np.empty(3)
+    for a in range(3):
+        f[a] = -(r_site[3 * a] * sensordata[force_adr] + r_site[3 * a + 1] * sensordata[force_adr + 1]
+                 + r_site[3 * a + 2] * sensordata[force_adr + 2])
+        t[a] = -(r_site[3 * a] * sensordata[torque_adr] + r_site[3 * a + 1] * sensordata[torque_adr + 1]
+                 + r_site[3 * a + 2] * sensordata[torque_adr + 2])
+    mg = m_sub * GRAVITY_Z
+    f[2] -= mg
+    t[0] -= (com[1] - p_site[1]) * mg
+    t[1] -= -(com[0] - p_site[0]) * mg
+    if payload_mass > 0.0:
+        mg = payload_mass * GRAVITY_Z
+        f[2] -= mg
+        r = np.empty(2)  # the payload's centre of mass (x, y; z does not enter r x m g) from the sensor
+        for a in range(2):
+            r[a] = p_tcp[a] + (r_tcp[3 * a] * payload_com_tcp[0] + r_tcp[3 * a + 1] * payload_com_tcp[1]
+                               + r_tcp[3 * a + 2] * payload_com_tcp[2]) - p_site[a]
+        t[0] -= r[1] * mg
+        t[1] -= -r[0] * mg
+    d = np.empty(3)  # p_site - p_tcp: moves the moment to the TCP
+    for a in range(3):
+        d[a] = p_site[a] - p_tcp[a]
+    t[0] += d[1] * f[2] - d[2] * f[1]
+    t[1] += d[2] * f[0] - d[0] * f[2]
+    t[2] += d[0] * f[1] - d[1] * f[0]
+    for a in range(3):  # R_tcp^T
+        out[a] += r_tcp[a] * f[0] + r_tcp[3 + a] * f[1] + r_tcp[6 + a] * f[2]
+        out[3 + a] += r_tcp[a] * t[0] + r_tcp[3 + a] * t[1] + r_tcp[6 + a] * t[2]
+    return out
 
 
 class FlangeWrenchSensor:
@@ -51,6 +91,10 @@ class FlangeWrenchSensor:
         self._sum = np.zeros(6)
         self._count = 0
         self.last = np.zeros(6)
+        # Views into MjData, valid for its lifetime (MuJoCo never reallocates its arrays).
+        self._sensordata = data.sensordata
+        self._frames = (data.site_xmat[ft_site], data.site_xpos[ft_site], data.site_xmat[tcp_site],
+                        data.site_xpos[tcp_site], data.subtree_com[gripper_body])
 
     def set_payload(self, mass, com_tcp=(0.0, 0.0, 0.0)):
         """Declare a held tool (kg, centre of mass in the TCP frame) whose weight is compensated too."""
@@ -59,30 +103,14 @@ class FlangeWrenchSensor:
         self.payload_mass = float(mass)
         self.payload_com_tcp = np.asarray(com_tcp, dtype=np.float64)
 
+    def _add_reading(self, out):
+        return _add_tcp_wrench(self._sensordata, self.force_adr, self.torque_adr, *self._frames,
+                               self.model.body_subtreemass[self.gripper_body], self.payload_mass,
+                               self.payload_com_tcp, out)
+
     def instantaneous(self):
         """External wrench (6,) = (F, tau) at the TCP in the TCP frame, from the current sensordata."""
-        d = self.data
-        r_site = d.site_xmat[self.ft_site].reshape(3, 3)
-        p_site = d.site_xpos[self.ft_site]
-        r_tcp = d.site_xmat[self.tcp_site].reshape(3, 3)
-        p_tcp = d.site_xpos[self.tcp_site]
-        # The sensor reads the parent's (arm's) wrench on the subtree; static balance gives the
-        # environment's wrench on it: F_ext = -F_sensor - m g, tau_ext = -tau_sensor - r_com x m g.
-        f_world = -(r_site @ d.sensordata[self.force_adr:self.force_adr + 3])
-        t_world = -(r_site @ d.sensordata[self.torque_adr:self.torque_adr + 3])
-        m_sub = self.model.body_subtreemass[self.gripper_body]
-        com = d.subtree_com[self.gripper_body]
-        f_world -= m_sub * GRAVITY
-        t_world -= _cross(com - p_site, m_sub * GRAVITY)
-        if self.payload_mass > 0.0:
-            com_p = p_tcp + r_tcp @ self.payload_com_tcp
-            f_world -= self.payload_mass * GRAVITY
-            t_world -= _cross(com_p - p_site, self.payload_mass * GRAVITY)
-        t_tcp_world = t_world + _cross(p_site - p_tcp, f_world)  # moment about the TCP
-        out = np.empty(6)
-        out[:3] = r_tcp.T @ f_world
-        out[3:] = r_tcp.T @ t_tcp_world
-        return out
+        return self._add_reading(np.zeros(6))
 
     def reset(self):
         """Fill the history with the current reading (like padding by repetition at episode start)."""
@@ -94,7 +122,7 @@ class FlangeWrenchSensor:
 
     def accumulate(self):
         """Add this physics substep's reading to the running control-period average."""
-        self._sum += self.instantaneous()
+        self._add_reading(self._sum)
         self._count += 1
 
     def sample(self):

@@ -71,18 +71,12 @@ def test_each_sample_is_the_average_over_the_control_periods_substeps(env):
     d = env.sim.data
     d.xfrc_applied[env.gripper_body_id, 0] = 6.0  # a transient: the readings change within the period
     readings = []
-    original = env.wrench_sensor.instantaneous
-
-    def record():
-        w = original()
-        readings.append(w)
-        return w
-
-    env.wrench_sensor.instantaneous = record
+    # The task hook runs after each physics substep, where the sensor takes its reading.
+    env._physics_substep = lambda: readings.append(env.wrench_sensor.instantaneous())
     try:
         obs, *_ = env.step(a)
     finally:
-        env.wrench_sensor.instantaneous = original
+        del env._physics_substep
         d.xfrc_applied[env.gripper_body_id, 0] = 0.0
     assert len(readings) == env.n_substeps
     assert np.ptp(np.array(readings)[:, 0]) > 0.1  # the substeps really differed
