@@ -8,6 +8,7 @@ from collections import OrderedDict
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, wrap_half_turn, yaw_to_quat
@@ -39,6 +40,39 @@ from robosuite_tasks.wiping.constants import (
 )
 from robosuite_tasks.wiping.metrics import wiping_score
 from robosuite_tasks.wiping.objects import board_body, cell_center_local, sponge_object
+
+
+@njit(cache=True)
+def _pair_normal_force(ncon, geom1, geom2, efc_address, dim, efc_force, geom_a, geom_b, pyramidal):
+    """Sum of the normal forces of the active contacts between geoms a and b (compiled: it runs at every
+    substep). Per contact, mj_contactForce's normal component: the sum of the pyramid's edge forces for a
+    pyramidal cone, the first efc force for an elliptic one; an excluded contact (efc_address < 0) adds 0."""
+    total = 0.0
+    for i in range(ncon):
+        g1, g2 = geom1[i], geom2[i]
+        if not ((g1 == geom_a and g2 == geom_b) or (g1 == geom_b and g2 == geom_a)) or efc_address[i] < 0:
+            continue
+        adr = efc_address[i]
+        if pyramidal and dim[i] > 1:
+            normal = 0.0
+            for j in range(2 * (dim[i] - 1)):
+                normal += efc_force[adr + j]
+        else:
+            normal = efc_force[adr]
+        total += normal
+    return total
+
+
+@njit(cache=True)
+def _cells_inside(cells, p, rot, half_x, half_y, inside):
+    """inside[i] = cell centre i lies in the sponge's x-y rectangle: |R^T (c - p)|_xy <= half size."""
+    for i in range(cells.shape[0]):
+        local = np.zeros(2)
+        for a in range(2):
+            for k in range(3):
+                local[a] += (cells[i, k] - p[k]) * rot[3 * k + a]  # (R^T (c - p))_a, rot row-major (9,)
+        inside[i] = abs(local[0]) <= half_x and abs(local[1]) <= half_y
+    return inside
 
 
 class Wiping(ContactRichEnv):
@@ -128,6 +162,8 @@ class Wiping(ContactRichEnv):
         self._contact_force = np.zeros(6)
         self._force_sum, self._force_count = 0.0, 0
         self._normal_force = 0.0
+        self._inside = np.zeros(len(self.marker_geom_ids), dtype=np.bool_)
+        self._pyramidal = self.sim.model._model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
 
     # ------------------------------------------------------------------ reset
     def _reset_task(self):
@@ -161,17 +197,9 @@ class Wiping(ContactRichEnv):
     def _sponge_board_force(self):
         """Total normal force (N) of the sponge-board contacts of the current substep."""
         d = self.sim.data._data
-        n = d.ncon
-        if n == 0:
-            return 0.0
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        s, b = self.sponge_geom_id, self.board_geom_id
-        idx = np.flatnonzero(((g1 == s) & (g2 == b)) | ((g1 == b) & (g2 == s)))
-        total = 0.0
-        for i in idx:
-            mujoco.mj_contactForce(self.sim.model._model, d, int(i), self._contact_force)
-            total += self._contact_force[0]
-        return total
+        con = d.contact
+        return _pair_normal_force(d.ncon, con.geom1, con.geom2, con.efc_address, con.dim, d.efc_force,
+                                  self.sponge_geom_id, self.board_geom_id, self._pyramidal)
 
     def _physics_substep(self):
         force = self._sponge_board_force()
@@ -184,10 +212,9 @@ class Wiping(ContactRichEnv):
 
     def _erase_under_sponge(self):
         """Erase the cells whose centres lie inside the sponge's footprint (its x-y rectangle)."""
-        d = self.sim.data
-        rot = d.body_xmat[self.sponge_body_id].reshape(3, 3)
-        local = (self.marker_world - d.body_xpos[self.sponge_body_id]) @ rot  # R^T (c - p), row-wise
-        inside = (np.abs(local[:, 0]) <= SPONGE_HALF_SIZE[0]) & (np.abs(local[:, 1]) <= SPONGE_HALF_SIZE[1])
+        d = self.sim.data._data
+        inside = _cells_inside(self.marker_world, d.xpos[self.sponge_body_id], d.xmat[self.sponge_body_id],
+                               SPONGE_HALF_SIZE[0], SPONGE_HALF_SIZE[1], self._inside)
         new = inside & ~self.erased
         if new.any():
             self.erased |= new
