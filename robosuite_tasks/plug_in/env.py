@@ -135,6 +135,12 @@ class PlugInEnv(ContactRichEnv):
         self.socket_geom_ids = frozenset(model.geom_name2id(g) for g in self.socket.contact_geoms)
         self.plug_mass = float(model.body_subtreemass[self.plug_body_id])
         self.plug_com_local = model.body_ipos[self.plug_body_id].copy()
+        # Geom-id lookup tables for the contact scan of pin_penetration.
+        self._is_plug_geom = np.zeros(model.ngeom, dtype=bool)
+        self._is_plug_geom[[self.pin_geom_id, self.plug_body_geom_id]] = True
+        self._is_socket_geom = np.zeros(model.ngeom, dtype=bool)
+        self._is_socket_geom[list(self.socket_geom_ids)] = True
+        self._rotations_of = None  # (socket_yaw, in-hand quaternion) of the cached _episode_rotations
 
     # ----------------------------------------------------------------- reset
     def _reset_task(self):
@@ -199,9 +205,18 @@ class PlugInEnv(ContactRichEnv):
         d = self.sim.data
         return d.body_xpos[self.plug_body_id].copy(), d.body_xmat[self.plug_body_id].reshape(3, 3).copy()
 
+    def _episode_rotations(self):
+        """The socket's rotation and the plug's in-hand rotation: fixed over an episode, so computed once
+        (again whenever the socket yaw or the in-hand offset changed: a reset)."""
+        key = (self.socket_yaw, tuple(self.in_hand_quat))
+        if key != self._rotations_of:
+            self._rotations = (quat_to_mat(yaw_to_quat(self.socket_yaw)), quat_to_mat(self.in_hand_quat))
+            self._rotations_of = key
+        return self._rotations
+
     def _insertion_quantities(self):
         pos, rot = self.plug_pose()
-        s_rot = quat_to_mat(yaw_to_quat(self.socket_yaw))
+        s_rot = self._episode_rotations()[0]
         tip = pos + rot @ np.array((0.0, 0.0, PLUG_BODY_BOTTOM_Z + self.pin_length))
         local_tip = s_rot.T @ (tip - self.socket_entrance)  # socket frame, z up
         axis = s_rot.T @ rot[:, 2]  # plug axis (pointing down along the pin) in the socket frame
@@ -224,16 +239,14 @@ class PlugInEnv(ContactRichEnv):
 
     def pin_penetration(self):
         """Deepest penetration (m) of the plug into the socket this step (0 if not touching)."""
-        d = self.sim.data
-        deepest = 0.0
-        plug_geoms = (self.pin_geom_id, self.plug_body_geom_id)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            pair = (c.geom1, c.geom2)
-            if (pair[0] in plug_geoms and pair[1] in self.socket_geom_ids) or \
-               (pair[1] in plug_geoms and pair[0] in self.socket_geom_ids):
-                deepest = max(deepest, -c.dist)
-        return deepest
+        d = self.sim.data._data
+        n = d.ncon
+        if n == 0:
+            return 0.0
+        con = d.contact
+        g1, g2 = con.geom1[:n], con.geom2[:n]
+        pair = (self._is_plug_geom[g1] & self._is_socket_geom[g2]) | (self._is_plug_geom[g2] & self._is_socket_geom[g1])
+        return float(max(0.0, -con.dist[:n][pair].min())) if pair.any() else 0.0
 
     # --------------------------------------------------------------- success
     def _check_success(self):
@@ -244,10 +257,10 @@ class PlugInEnv(ContactRichEnv):
         """How far the plug has moved in the grip since the reset: (shift (m), rotation (deg)) of its pose in the
         TCP frame against the reset's in-hand offset."""
         pos, rot = self.plug_pose()
-        tcp_pos, tcp_quat = self.tcp_pose()
-        r_tcp = quat_to_mat(tcp_quat)
-        shift = np.linalg.norm(r_tcp.T @ (pos - tcp_pos) - self.in_hand_pos)
-        turned = quat_to_mat(self.in_hand_quat).T @ r_tcp.T @ rot
+        d = self.sim.data._data
+        r_tcp = d.site_xmat[self.tcp_site_id].reshape(3, 3)
+        shift = np.linalg.norm(r_tcp.T @ (pos - d.site_xpos[self.tcp_site_id]) - self.in_hand_pos)
+        turned = self._episode_rotations()[1].T @ r_tcp.T @ rot
         angle = np.degrees(np.arccos(np.clip((np.trace(turned) - 1.0) / 2.0, -1.0, 1.0)))
         return float(shift), float(angle)
 
