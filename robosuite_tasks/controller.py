@@ -90,12 +90,14 @@ def _impedance_law(p, r, p_cmd, rot_err, jacp, jacr, dof, q, qdot, bias, qpos_ad
     return out
 
 
-def _index(idx):
-    """A slice for contiguous indices (numpy then gives views, no copies), else the index array."""
-    idx = np.asarray(idx)
-    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx
+def _pinv(a, rcond):
+    """np.linalg.pinv(a, rcond) for one real matrix, step for step (the same values), without its
+    broadcasting and checks: it runs twice per control period."""
+    u, s, vt = np.linalg.svd(a, full_matrices=False)
+    large = s > rcond * s.max()
+    s = np.divide(1, s, where=large, out=s)
+    s[~large] = 0
+    return np.matmul(vt.T, s[:, None] * u.T)
 
 
 class CartesianImpedanceController:
@@ -175,14 +177,14 @@ class CartesianImpedanceController:
         mujoco.mj_fullM(self.model, self._mass, self.data.qM)
         m_arm = self._mass[np.ix_(self.qvel_idx, self.qvel_idx)]
         jac = self._jacobian()
-        lam = np.linalg.pinv(jac @ np.linalg.solve(m_arm, jac.T), rcond=1e-4)
+        lam = _pinv(jac @ np.linalg.solve(m_arm, jac.T), 1e-4)
         rot = self._xmat.reshape(3, 3)
         r6 = np.zeros((6, 6))
         r6[:3, :3] = rot
         r6[3:, 3:] = rot
         lam_tcp = np.clip(np.diag(r6.T @ lam @ r6), 1e-3, None)
         self._damping = 2.0 * self.gains.damping_ratio * np.sqrt(self.gains.stiffness_array * lam_tcp)
-        self._null_proj = np.eye(len(self.qvel_idx)) - jac.T @ np.linalg.pinv(jac, rcond=1e-4).T
+        self._null_proj = np.eye(len(self.qvel_idx)) - jac.T @ _pinv(jac, 1e-4).T
 
     def compute_torques(self, i):
         """Arm torques (7,) tracking the interpolated command of substep `i` of the control period."""
