@@ -90,14 +90,47 @@ def _impedance_law(p, r, p_cmd, rot_err, jacp, jacr, dof, q, qdot, bias, qpos_ad
     return out
 
 
+@njit(cache=True)
 def _pinv(a, rcond):
-    """np.linalg.pinv(a, rcond) for one real matrix, step for step (the same values), without its
-    broadcasting and checks: it runs twice per control period."""
+    """np.linalg.pinv(a, rcond) of one real matrix, step for step: singular values below rcond * the largest
+    are dropped."""
     u, s, vt = np.linalg.svd(a, full_matrices=False)
-    large = s > rcond * s.max()
-    s = np.divide(1, s, where=large, out=s)
-    s[~large] = 0
-    return np.matmul(vt.T, s[:, None] * u.T)
+    s_inv = np.zeros_like(s)
+    for i in range(s.shape[0]):
+        if s[i] > rcond * s.max():
+            s_inv[i] = 1.0 / s[i]
+    return vt.T @ (s_inv.reshape(-1, 1) * u.T)
+
+
+@njit(cache=True)
+def _damping_and_null_projector(mass, dof, jacp, jacr, r, k, zeta):
+    """Once per control period (compiled): the critical damping D (6,) of each TCP axis from the
+    operational-space inertia Lambda = pinv(J M^-1 J^T) (its diagonal in the TCP frame, floored at 1e-3),
+    and the null-space projector N^T = I - J^T pinv(J)^T (7, 7) of the posture task.
+
+    mass (nv, nv): the full joint-space inertia; dof: the arm's qvel addresses; jacp, jacr (3, nv): the
+    TCP's world Jacobian; r (9,): TCP rotation, row-major; k (6,): stiffness; zeta: damping ratio.
+    """
+    n = dof.shape[0]
+    m_arm = np.empty((n, n))
+    jac = np.empty((6, n))
+    for j in range(n):
+        for i in range(n):
+            m_arm[i, j] = mass[dof[i], dof[j]]
+        for a in range(3):
+            jac[a, j] = jacp[a, dof[j]]
+            jac[3 + a, j] = jacr[a, dof[j]]
+    lam = _pinv(jac @ np.linalg.solve(m_arm, np.ascontiguousarray(jac.T)), 1e-4)
+    damping = np.empty(6)
+    for blk in range(2):  # diag(R6^T Lambda R6), R6 = diag(R, R)
+        for a in range(3):
+            v = 0.0
+            for i in range(3):
+                for j in range(3):
+                    v += r[3 * i + a] * lam[3 * blk + i, 3 * blk + j] * r[3 * j + a]
+            damping[3 * blk + a] = 2.0 * zeta * np.sqrt(k[3 * blk + a] * max(v, 1e-3))
+    null_proj = np.eye(n) - jac.T @ _pinv(jac, 1e-4).T
+    return damping, null_proj
 
 
 class CartesianImpedanceController:
@@ -167,24 +200,14 @@ class CartesianImpedanceController:
         self._goal = (p1, q1)
         self._refresh_dynamics()
 
-    def _jacobian(self):
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
-        return np.vstack((self._jacp[:, self.qvel_idx], self._jacr[:, self.qvel_idx]))  # (6, 7), world frame
-
     def _refresh_dynamics(self):
         # Once per control period: critical damping per TCP axis from the operational-space
         # inertia, and the null-space projector of the posture task.
         mujoco.mj_fullM(self.model, self._mass, self.data.qM)
-        m_arm = self._mass[np.ix_(self.qvel_idx, self.qvel_idx)]
-        jac = self._jacobian()
-        lam = _pinv(jac @ np.linalg.solve(m_arm, jac.T), 1e-4)
-        rot = self._xmat.reshape(3, 3)
-        r6 = np.zeros((6, 6))
-        r6[:3, :3] = rot
-        r6[3:, 3:] = rot
-        lam_tcp = np.clip(np.diag(r6.T @ lam @ r6), 1e-3, None)
-        self._damping = 2.0 * self.gains.damping_ratio * np.sqrt(self.gains.stiffness_array * lam_tcp)
-        self._null_proj = np.eye(len(self.qvel_idx)) - jac.T @ _pinv(jac, 1e-4).T
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
+        self._damping, self._null_proj = _damping_and_null_projector(
+            self._mass, self.qvel_idx, self._jacp, self._jacr, self._xmat, self.gains.stiffness_array,
+            float(self.gains.damping_ratio))
 
     def compute_torques(self, i):
         """Arm torques (7,) tracking the interpolated command of substep `i` of the control period."""
