@@ -19,7 +19,6 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from phaforce_bench.lib.geometry import quat_slerp
 
 # Translational N/m (x y z) then rotational N*m/rad (roll pitch yaw), in the TCP frame.
 DEFAULT_STIFFNESS = (1000.0, 1000.0, 1000.0, 60.0, 60.0, 60.0)
@@ -88,6 +87,30 @@ def _impedance_law(p, r, p_cmd, rot_err, jacp, jacr, dof, q, qdot, bias, qpos_ad
             t += null_proj[j, i] * tau_null[i]
         out[j] = t
     return out
+
+
+@njit(cache=True)
+def _interpolated_commands(p0, q0, p1, q1, n, pos_cmds, quat_cmds):
+    """The commands of the n substeps of a control period, t = 1/n .. 1 (compiled): pos_cmds (n, 3) linear
+    from p0 to p1, quat_cmds (n, 4) the shortest-path slerp from q0 to q1 (xyzw in, wxyz out for
+    mju_subQuat). The formulas of phaforce_bench.lib.geometry.quat_slerp."""
+    q0 = q0 / np.sqrt(np.sum(q0 * q0))
+    q1 = q1 / np.sqrt(np.sum(q1 * q1))
+    dot = np.sum(q0 * q1)
+    if dot < 0:  # q and -q are the same rotation: take the short arc
+        q1 = -q1
+    theta = np.arccos(min(max(abs(dot), -1.0), 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-6  # nearly identical: slerp -> lerp
+    for i in range(n):
+        t = (i + 1) / n
+        pos_cmds[i] = p0 + t * (p1 - p0)
+        s0 = 1 - t if near else np.sin((1 - t) * theta) / sin_theta
+        s1 = t if near else np.sin(t * theta) / sin_theta
+        q = s0 * q0 + s1 * q1
+        q = q / np.sqrt(np.sum(q * q))
+        quat_cmds[i, 0] = q[3]
+        quat_cmds[i, 1:] = q[:3]
 
 
 @njit(cache=True)
@@ -194,9 +217,8 @@ class CartesianImpedanceController:
         damping and null-space projector are refreshed at the current configuration.
         """
         (p0, q0), p1, q1 = self._goal, np.asarray(pos, dtype=np.float64), np.asarray(quat, dtype=np.float64)
-        frac = (np.arange(1, n_substeps + 1) / n_substeps)[:, None]
-        self._pos_cmds = p0 + frac * (p1 - p0)  # (n, 3)
-        self._quat_cmds = quat_slerp(q0, q1, frac[:, 0])[:, [3, 0, 1, 2]]  # (n, 4) wxyz for mju_subQuat
+        self._pos_cmds, self._quat_cmds = np.empty((n_substeps, 3)), np.empty((n_substeps, 4))  # wxyz
+        _interpolated_commands(p0, q0, p1, q1, n_substeps, self._pos_cmds, self._quat_cmds)
         self._goal = (p1, q1)
         self._refresh_dynamics()
 
