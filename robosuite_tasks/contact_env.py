@@ -84,6 +84,17 @@ def check_seed(seed):
     return None if seed is None else check_int("seed", seed, lo=0)
 
 
+def touches_all(d, geom, others):
+    """Whether every geom of `others` has a contact with `geom` in MjData `d`."""
+    n = d.ncon
+    if n == 0:
+        return False
+    g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+    on = (g1 == geom) | (g2 == geom)
+    partners = set((g1[on] + g2[on] - geom).tolist())  # the other geom of each contact with `geom`
+    return all(int(g) in partners for g in others)
+
+
 class ContactRichEnv(ManipulationEnv):
     """Rizon 4s at a table: the base scene and control stack of every contact-rich task.
 
@@ -642,7 +653,7 @@ class ContactRichEnv(ManipulationEnv):
     # ------------------------------------------------------------- task API
     def gripper_width(self):
         """Finger opening in metres (sum of the two finger travels)."""
-        return float(np.sum(self.sim.data.qpos[self.finger_qpos_idx]))
+        return float(np.sum(self.sim.data._data.qpos[self.finger_qpos_idx]))  # raw MjData: no wrapper lookup
 
     def tcp_pose(self):
         """Current TCP (position (3,), quaternion xyzw (4,)) in the world frame."""
@@ -656,4 +667,11 @@ class ContactRichEnv(ManipulationEnv):
 
     def evaluate(self):
         """Named per-step quantities; tasks extend this dict. Every consumer reads success from here."""
-        return OrderedDict(success=bool(self._check_success()), unstable=self.termination_reason is not None)
+        return self._evaluation(self._check_success())
+
+    def _evaluation(self, success, quantities=()):
+        """The evaluate() dict: success, unstable, then a task's `quantities` (a mapping), in their order. A task
+        that computes its quantities for its success test passes both, so evaluate() computes them once."""
+        out = OrderedDict(success=bool(success), unstable=self.termination_reason is not None)
+        out.update(quantities)
+        return out

@@ -26,7 +26,7 @@ import numpy as np
 from phaforce_bench.lib.checks import check_range
 from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, yaw_to_quat
-from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
+from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv, touches_all
 from robosuite_tasks.drawer.constants import (
     BINDING_COEFF,
     BREAKAWAY_FORCE_RANGE,
@@ -242,13 +242,7 @@ class DrawerOpening(ContactRichEnv):
     # --------------------------------------------------------------- success
     def handle_grasped(self):
         """Both finger pads touch the handle bar."""
-        d = self.sim.data._data
-        if d.ncon == 0:
-            return False
-        geoms = d.contact.geom[: d.ncon]
-        on_handle = np.any(geoms == self.handle_geom_id, axis=1)
-        other = np.where(geoms[:, 0] == self.handle_geom_id, geoms[:, 1], geoms[:, 0])[on_handle]
-        return bool(np.all(np.isin(self.pad_geom_ids, other)))
+        return touches_all(self.sim.data._data, self.handle_geom_id, self.pad_geom_ids)
 
     def _check_success(self):
         return self.drawer_opening() >= self.success_opening

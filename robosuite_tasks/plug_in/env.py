@@ -5,6 +5,7 @@ one scene (`PlugInEnv`) and differ in the pin's cross-section, its length and th
 USB pin is thinner and fits tighter, so small planar or yaw misalignments block it.
 """
 
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -215,24 +216,27 @@ class PlugInEnv(ContactRichEnv):
         return self._rotations
 
     def _insertion_quantities(self):
-        pos, rot = self.plug_pose()
+        d = self.sim.data._data
+        pos, rot = d.xpos[self.plug_body_id], d.xmat[self.plug_body_id].reshape(3, 3)
         s_rot = self._episode_rotations()[0]
-        tip = pos + rot @ np.array((0.0, 0.0, PLUG_BODY_BOTTOM_Z + self.pin_length))
-        local_tip = s_rot.T @ (tip - self.socket_entrance)  # socket frame, z up
-        axis = s_rot.T @ rot[:, 2]  # plug axis (pointing down along the pin) in the socket frame
-        axis_err = np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0)))
-        plug_x = s_rot.T @ rot[:, 0]
-        yaw_err = np.degrees(wrap_half_turn(np.arctan2(plug_x[1], plug_x[0])))
-        depth = -local_tip[2]
+        tip = pos + rot[:, 2] * (PLUG_BODY_BOTTOM_Z + self.pin_length)  # the pin tip: along the plug's z axis
+        # Socket frame (z up), each vector as s_rot^T v: the scalars below are plain floats (math, not numpy).
+        x, y, z = ((tip - self.socket_entrance) @ s_rot).tolist()
+        axis_z = float(rot[:, 2] @ s_rot[:, 2])  # plug axis (pointing down along the pin), its socket-frame z
+        plug_x = rot[:, 0] @ s_rot
+        axis_err = math.degrees(math.acos(min(max(-axis_z, -1.0), 1.0)))
+        yaw_err = math.degrees(float(wrap_half_turn(math.atan2(plug_x[1], plug_x[0]))))
+        depth = -z
         # Below the bevel the socket is solid outside the hole: a tip centre off the hole's clearance
         # band there (by more than any contact penetration) has gone into a wall.
-        off_band = np.max(np.abs(local_tip[:2]) - self.clearance) > WALL_TOLERANCE
+        off_band = max(abs(x), abs(y)) - self.clearance > WALL_TOLERANCE
+        local_tip = (x, y)
         return OrderedDict(
             insertion_depth=float(depth),  # pin tip below the entrance plane (m)
             full_depth=float(self.pin_length),
             depth_error=float(self.pin_length - depth),  # > 0: not fully seated
             axis_angle_error=float(axis_err),  # deg
-            lateral_error=float(np.hypot(local_tip[0], local_tip[1])),  # pin tip vs hole axis (m)
+            lateral_error=math.hypot(*local_tip),  # pin tip vs hole axis (m)
             yaw_error=float(yaw_err),  # deg, in [-90, 90)
             pin_in_wall=bool(depth > self.chamfer + WALL_TOLERANCE and off_band),
         )
@@ -250,7 +254,11 @@ class PlugInEnv(ContactRichEnv):
 
     # --------------------------------------------------------------- success
     def _check_success(self):
-        q = self._insertion_quantities()
+        return self._seated(self._insertion_quantities())
+
+    @staticmethod
+    def _seated(q):
+        """Success from the insertion quantities: the shoulder seated with the pin axis aligned."""
         return q["depth_error"] <= SUCCESS_DEPTH_TOL and q["axis_angle_error"] <= SUCCESS_AXIS_TOL_DEG
 
     def in_hand_slip(self):
@@ -267,8 +275,8 @@ class PlugInEnv(ContactRichEnv):
     def evaluate(self):
         """Base dict (success, unstable) + insertion_depth, full_depth, depth_error (m), axis_angle_error (deg),
         lateral_error (m), yaw_error (deg), pin_in_wall, penetration (m), in_hand_shift (m), in_hand_rotation (deg)."""
-        out = super().evaluate()
-        out.update(self._insertion_quantities())
+        q = self._insertion_quantities()
+        out = self._evaluation(self._seated(q), q)
         out["penetration"] = self.pin_penetration()
         out["in_hand_shift"], out["in_hand_rotation"] = self.in_hand_slip()
         return out

@@ -12,7 +12,7 @@ from numba import njit
 
 from phaforce_bench.lib.spec import EnvParameter
 from phaforce_bench.lib.geometry import quat_xyzw_to_wxyz, wrap_half_turn, yaw_to_quat
-from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv
+from robosuite_tasks.contact_env import TABLE_TOP_Z, ContactRichEnv, touches_all
 from robosuite_tasks.wiping.constants import (
     BOARD_CENTER,
     BOARD_FRICTION,
@@ -279,14 +279,7 @@ class Wiping(ContactRichEnv):
     # ------------------------------------------------------------ quantities
     def _sponge_grasped(self):
         """Both finger pads touch the sponge."""
-        d = self.sim.data._data
-        n = d.ncon
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        touching = []
-        for pad in self.pad_geom_ids:
-            touching.append(bool(np.any(((g1 == pad) & (g2 == self.sponge_geom_id))
-                                        | ((g2 == pad) & (g1 == self.sponge_geom_id)))))
-        return all(touching)
+        return touches_all(self.sim.data._data, self.sponge_geom_id, self.pad_geom_ids)
 
     def _sponge_board_frame(self):
         """Sponge centre (x, y) in the board frame, and the height of its lowest corner above the board top."""
@@ -315,7 +308,11 @@ class Wiping(ContactRichEnv):
     # --------------------------------------------------------------- success
     def _check_success(self):
         """At least half the cells erased, the sponge still held and lifted clear of the board: the wipe is done."""
-        q = self._wipe_quantities()
+        return self._wiped(self._wipe_quantities())
+
+    @staticmethod
+    def _wiped(q):
+        """Success from the wipe quantities."""
         return bool(q["erased_fraction"] >= SUCCESS_ERASED_FRACTION and q["sponge_grasped"] and q["sponge_lifted"])
 
     def evaluate(self):
@@ -326,9 +323,8 @@ class Wiping(ContactRichEnv):
         in_wiping_region: the sponge's centre is over the marked region. sponge_lifted: its lowest point
         is >= 5 mm above the board top (and off the table). wiping_score: 1 / 0.5 / 0 (full / partial / none).
         """
-        out = super().evaluate()
-        out.update(self._wipe_quantities())
-        return out
+        q = self._wipe_quantities()
+        return self._evaluation(self._wiped(q), q)
 
 
 class WipingOOD(Wiping):
