@@ -22,6 +22,7 @@ from collections import OrderedDict
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from phaforce_bench.lib.checks import check_range
 from phaforce_bench.lib.spec import EnvParameter
@@ -53,6 +54,17 @@ from robosuite_tasks.drawer.constants import (
 )
 from robosuite_tasks.drawer.grasp import grasp_quat
 from robosuite_tasks.drawer.objects import CabinetObject, mjcf_floats
+
+
+@njit(cache=True)
+def _orthogonal_norm(cfrc, axis):
+    """|f - (f . axis) axis| of the force part f = cfrc[3:] of a body's cfrc_ext row (compiled: every substep)."""
+    along = cfrc[3] * axis[0] + cfrc[4] * axis[1] + cfrc[5] * axis[2]
+    total = 0.0
+    for a in range(3):
+        lateral = cfrc[3 + a] - along * axis[a]
+        total += lateral * lateral
+    return np.sqrt(total)
 
 
 class DrawerOpening(ContactRichEnv):
@@ -191,15 +203,13 @@ class DrawerOpening(ContactRichEnv):
 
     def drawer_opening(self):
         """How far the drawer is pulled out (m): the slide joint's position."""
-        return float(self.sim.data.qpos[self.drawer_qpos_adr])
+        return float(self.sim.data._data.qpos[self.drawer_qpos_adr])  # raw MjData: no wrapper lookup
 
     def _lateral_load(self):
         """|F_lat|: contact force on the drawer orthogonal to its axis (N), this substep."""
         # cfrc_ext (torque, force) holds the contact forces on each body; MuJoCo fills it every
         # step because the gripper's force/torque sensors need it.
-        force = self.sim.data._data.cfrc_ext[self.drawer_body_id, 3:]
-        lateral = force - (force @ self._axis) * self._axis
-        return float(np.sqrt(lateral @ lateral))
+        return _orthogonal_norm(self.sim.data._data.cfrc_ext[self.drawer_body_id], self._axis)
 
     def drawer_friction(self):
         """Coulomb friction (N) of the slide for the current opening, lateral load and jam state."""
