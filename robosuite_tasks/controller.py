@@ -113,27 +113,20 @@ def _interpolated_commands(p0, q0, p1, q1, n, pos_cmds, quat_cmds):
         quat_cmds[i, 1:] = q[:3]
 
 
-@njit(cache=True)
 def _pinv(a, rcond):
-    """np.linalg.pinv(a, rcond) of one real matrix, step for step: singular values below rcond * the largest
-    are dropped."""
+    """np.linalg.pinv(a, rcond) for one real matrix, step for step (the same values), without its
+    broadcasting and checks. (numpy, not numba: numba's LAPACK bindings take ~20 s to compile.)"""
     u, s, vt = np.linalg.svd(a, full_matrices=False)
-    s_inv = np.zeros_like(s)
-    for i in range(s.shape[0]):
-        if s[i] > rcond * s.max():
-            s_inv[i] = 1.0 / s[i]
-    return vt.T @ (s_inv.reshape(-1, 1) * u.T)
+    large = s > rcond * s.max()
+    s = np.divide(1, s, where=large, out=s)
+    s[~large] = 0
+    return np.matmul(vt.T, s[:, None] * u.T)
 
 
 @njit(cache=True)
-def _damping_and_null_projector(mass, dof, jacp, jacr, r, k, zeta):
-    """Once per control period (compiled): the critical damping D (6,) of each TCP axis from the
-    operational-space inertia Lambda = pinv(J M^-1 J^T) (its diagonal in the TCP frame, floored at 1e-3),
-    and the null-space projector N^T = I - J^T pinv(J)^T (7, 7) of the posture task.
-
-    mass (nv, nv): the full joint-space inertia; dof: the arm's qvel addresses; jacp, jacr (3, nv): the
-    TCP's world Jacobian; r (9,): TCP rotation, row-major; k (6,): stiffness; zeta: damping ratio.
-    """
+def _arm_blocks(mass, dof, jacp, jacr):
+    """The arm's block of the joint-space inertia (7, 7) and its TCP Jacobian (6, 7), from MuJoCo's full
+    (nv, nv) inertia and (3, nv) Jacobians (compiled: no fancy-index copies)."""
     n = dof.shape[0]
     m_arm = np.empty((n, n))
     jac = np.empty((6, n))
@@ -143,17 +136,22 @@ def _damping_and_null_projector(mass, dof, jacp, jacr, r, k, zeta):
         for a in range(3):
             jac[a, j] = jacp[a, dof[j]]
             jac[3 + a, j] = jacr[a, dof[j]]
-    lam = _pinv(jac @ np.linalg.solve(m_arm, np.ascontiguousarray(jac.T)), 1e-4)
+    return m_arm, jac
+
+
+@njit(cache=True)
+def _critical_damping(lam, r, k, zeta):
+    """D (6,) = 2 zeta sqrt(K Lambda_tcp): Lambda_tcp the diagonal of R6^T Lambda R6 (R6 = diag(R, R), r (9,)
+    row-major), floored at 1e-3 (compiled)."""
     damping = np.empty(6)
-    for blk in range(2):  # diag(R6^T Lambda R6), R6 = diag(R, R)
+    for blk in range(2):
         for a in range(3):
             v = 0.0
             for i in range(3):
                 for j in range(3):
                     v += r[3 * i + a] * lam[3 * blk + i, 3 * blk + j] * r[3 * j + a]
             damping[3 * blk + a] = 2.0 * zeta * np.sqrt(k[3 * blk + a] * max(v, 1e-3))
-    null_proj = np.eye(n) - jac.T @ _pinv(jac, 1e-4).T
-    return damping, null_proj
+    return damping
 
 
 class CartesianImpedanceController:
@@ -190,6 +188,7 @@ class CartesianImpedanceController:
         self._quat_buf = np.zeros(4)
         self._rot_err = np.zeros(3)
         self._tau = np.zeros(len(self.qvel_idx))
+        self._eye = np.eye(len(self.qvel_idx))
         self._goal = None  # set by reset(), once the simulation state is computed
 
     def reset(self):
@@ -227,9 +226,10 @@ class CartesianImpedanceController:
         # inertia, and the null-space projector of the posture task.
         mujoco.mj_fullM(self.model, self._mass, self.data.qM)
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
-        self._damping, self._null_proj = _damping_and_null_projector(
-            self._mass, self.qvel_idx, self._jacp, self._jacr, self._xmat, self.gains.stiffness_array,
-            float(self.gains.damping_ratio))
+        m_arm, jac = _arm_blocks(self._mass, self.qvel_idx, self._jacp, self._jacr)
+        lam = _pinv(jac @ np.linalg.solve(m_arm, jac.T), 1e-4)  # operational-space inertia
+        self._damping = _critical_damping(lam, self._xmat, self.gains.stiffness_array, float(self.gains.damping_ratio))
+        self._null_proj = self._eye - jac.T @ _pinv(jac, 1e-4).T
 
     def compute_torques(self, i):
         """Arm torques (7,) tracking the interpolated command of substep `i` of the control period."""
