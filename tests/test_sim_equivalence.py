@@ -9,9 +9,10 @@ calls), which changes torques and readings by ~1e-16 relative. Free motion keeps
 contact (step 60 of every episode here) and over the whole drawer episode, poses agree within 1e-9 m and
 wrenches within 1e-9 N (measured: 1e-15, 1e-12). Stiff contact with stick-slip (the plug in its socket, the
 sponge on the board) is chaotic and amplifies it: the old code itself, with its arm's first joint velocity
-changed by 1e-16 rad/s at the reset, departs from its own recording by up to 2.2e-5 m in pose and 0.09 N in
-wrench on charger and usb (1e-6 m, 8e-4 N on wipe-id); the new code departs by as much (2.1e-5 m, 0.32 N).
-So after contact the check is at a physical scale, 10x above that chaos and 10x below what a task resolves:
+changed at the reset by a rounding-sized 1e-16 .. 1e-13 rad/s (six kicks), departs from its own recording by
+up to 4.9e-5 m in pose and 0.44 N in wrench on charger and usb (6e-6 m, 6e-3 N on wipe-id), on a few discrete
+branches (stick-slip events); the new code lands on one of those very branches (4.9e-5 m, 0.44 N on charger).
+So after contact the check is at a physical scale, 4x above that chaos and 5x below what a task resolves:
 pose and lengths within 2e-4 m (quaternion components 2e-4; the tasks' success tolerances are 1 mm and
 more), angles within 0.2 deg (3 deg), wrench and forces within 2 N (the sensor's own noise is 0.05 N per
 sample, contact forces 10-40 N), the erased fraction within one cell of 48; every boolean quantity (success,
