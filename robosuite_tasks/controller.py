@@ -11,6 +11,13 @@ TCP frame, and bias the gravity + Coriolis torques of the arm and gripper. We do
 robosuite's OSC: OSC scales its gains by the operational-space inertia, so its contact stiffness
 changes with the arm's configuration, while contact-rich tasks (and the paper's force targets)
 need a stated stiffness: pressing the target d metres into a rigid surface yields K_z * d newtons.
+The damping is critical per TCP axis, D_i = 2 zeta sqrt(K_i Lambda_ii) with Lambda = pinv(J M^-1 J^T)
+the operational-space inertia (in the TCP frame), and N^T = I - J^T pinv(J)^T the null-space projector;
+both are refreshed once per control period.
+
+Speed (issue 24): the law runs 480 times per simulated second, so its per-substep and per-period parts
+are numba-compiled functions (`_impedance_law`, `_interpolated_commands`, ...) on views into MjData.
+They compile on first use (~10 s once on a 2-core machine) into __pycache__, and load from there after.
 """
 
 from dataclasses import dataclass, field
