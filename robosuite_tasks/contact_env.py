@@ -561,19 +561,20 @@ class ContactRichEnv(ManipulationEnv):
         return (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_CONTACTFULL, w.mjWARN_CNSTRFULL)
 
     def _instability_warnings(self):
-        return np.array([self.sim.data._data.warning[k].number for k in self._warning_kinds()])
+        # One index into MjData's warning counters (a list comprehension over the kinds cost ~15 us a step).
+        return self.sim.data._data.warning.number[[int(k) for k in self._warning_kinds()]]
 
     def _check_instability(self):
         """End the episode with a recorded reason (not a crash) on NaN state or a MuJoCo instability warning."""
-        d = self.sim.data
+        d = self.sim.data._data
         counts = self._instability_warnings()
         new = counts > self._warning_counts
         self._warning_counts = counts
         if new.any():
             kinds = [mujoco.mjtWarning(k).name for k, n in zip(self._warning_kinds(), new) if n]
             self.termination_reason = f"sim_instability: MuJoCo warning {', '.join(kinds)} at t={self.cur_time:.3f}s"
-        elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-                  and np.all(np.isfinite(self.wrench_sensor.last))):
+        elif not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+                  and np.isfinite(self.wrench_sensor.last).all()):
             self.termination_reason = f"sim_instability: non-finite state at t={self.cur_time:.3f}s"
 
     def _settle(self, seconds):
