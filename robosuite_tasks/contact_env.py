@@ -84,6 +84,17 @@ def check_seed(seed):
     return None if seed is None else check_int("seed", seed, lo=0)
 
 
+def touches_all(d, geom, others):
+    """Whether every geom of `others` has a contact with `geom` in MjData `d`."""
+    n = d.ncon
+    if n == 0:
+        return False
+    g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+    on = (g1 == geom) | (g2 == geom)
+    partners = set((g1[on] + g2[on] - geom).tolist())  # the other geom of each contact with `geom`
+    return all(int(g) in partners for g in others)
+
+
 class ContactRichEnv(ManipulationEnv):
     """Rizon 4s at a table: the base scene and control stack of every contact-rich task.
 
@@ -550,19 +561,20 @@ class ContactRichEnv(ManipulationEnv):
         return (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_CONTACTFULL, w.mjWARN_CNSTRFULL)
 
     def _instability_warnings(self):
-        return np.array([self.sim.data._data.warning[k].number for k in self._warning_kinds()])
+        # One index into MjData's warning counters (a list comprehension over the kinds cost ~15 us a step).
+        return self.sim.data._data.warning.number[[int(k) for k in self._warning_kinds()]]
 
     def _check_instability(self):
         """End the episode with a recorded reason (not a crash) on NaN state or a MuJoCo instability warning."""
-        d = self.sim.data
+        d = self.sim.data._data
         counts = self._instability_warnings()
         new = counts > self._warning_counts
         self._warning_counts = counts
         if new.any():
             kinds = [mujoco.mjtWarning(k).name for k, n in zip(self._warning_kinds(), new) if n]
             self.termination_reason = f"sim_instability: MuJoCo warning {', '.join(kinds)} at t={self.cur_time:.3f}s"
-        elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-                  and np.all(np.isfinite(self.wrench_sensor.last))):
+        elif not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+                  and np.isfinite(self.wrench_sensor.last).all()):
             self.termination_reason = f"sim_instability: non-finite state at t={self.cur_time:.3f}s"
 
     def _settle(self, seconds):
@@ -642,7 +654,7 @@ class ContactRichEnv(ManipulationEnv):
     # ------------------------------------------------------------- task API
     def gripper_width(self):
         """Finger opening in metres (sum of the two finger travels)."""
-        return float(np.sum(self.sim.data.qpos[self.finger_qpos_idx]))
+        return float(np.sum(self.sim.data._data.qpos[self.finger_qpos_idx]))  # raw MjData: no wrapper lookup
 
     def tcp_pose(self):
         """Current TCP (position (3,), quaternion xyzw (4,)) in the world frame."""
@@ -656,4 +668,11 @@ class ContactRichEnv(ManipulationEnv):
 
     def evaluate(self):
         """Named per-step quantities; tasks extend this dict. Every consumer reads success from here."""
-        return OrderedDict(success=bool(self._check_success()), unstable=self.termination_reason is not None)
+        return self._evaluation(self._check_success())
+
+    def _evaluation(self, success, quantities=()):
+        """The evaluate() dict: success, unstable, then a task's `quantities` (a mapping), in their order. A task
+        that computes its quantities for its success test passes both, so evaluate() computes them once."""
+        out = OrderedDict(success=bool(success), unstable=self.termination_reason is not None)
+        out.update(quantities)
+        return out

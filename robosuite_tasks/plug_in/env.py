@@ -5,6 +5,7 @@ one scene (`PlugInEnv`) and differ in the pin's cross-section, its length and th
 USB pin is thinner and fits tighter, so small planar or yaw misalignments block it.
 """
 
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -135,6 +136,12 @@ class PlugInEnv(ContactRichEnv):
         self.socket_geom_ids = frozenset(model.geom_name2id(g) for g in self.socket.contact_geoms)
         self.plug_mass = float(model.body_subtreemass[self.plug_body_id])
         self.plug_com_local = model.body_ipos[self.plug_body_id].copy()
+        # Geom-id lookup tables for the contact scan of pin_penetration.
+        self._is_plug_geom = np.zeros(model.ngeom, dtype=bool)
+        self._is_plug_geom[[self.pin_geom_id, self.plug_body_geom_id]] = True
+        self._is_socket_geom = np.zeros(model.ngeom, dtype=bool)
+        self._is_socket_geom[list(self.socket_geom_ids)] = True
+        self._rotations_of = None  # (socket_yaw, in-hand quaternion) of the cached _episode_rotations
 
     # ----------------------------------------------------------------- reset
     def _reset_task(self):
@@ -199,63 +206,77 @@ class PlugInEnv(ContactRichEnv):
         d = self.sim.data
         return d.body_xpos[self.plug_body_id].copy(), d.body_xmat[self.plug_body_id].reshape(3, 3).copy()
 
+    def _episode_rotations(self):
+        """The socket's rotation and the plug's in-hand rotation: fixed over an episode, so computed once
+        (again whenever the socket yaw or the in-hand offset changed: a reset)."""
+        key = (self.socket_yaw, tuple(self.in_hand_quat))
+        if key != self._rotations_of:
+            self._rotations = (quat_to_mat(yaw_to_quat(self.socket_yaw)), quat_to_mat(self.in_hand_quat))
+            self._rotations_of = key
+        return self._rotations
+
     def _insertion_quantities(self):
-        pos, rot = self.plug_pose()
-        s_rot = quat_to_mat(yaw_to_quat(self.socket_yaw))
-        tip = pos + rot @ np.array((0.0, 0.0, PLUG_BODY_BOTTOM_Z + self.pin_length))
-        local_tip = s_rot.T @ (tip - self.socket_entrance)  # socket frame, z up
-        axis = s_rot.T @ rot[:, 2]  # plug axis (pointing down along the pin) in the socket frame
-        axis_err = np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0)))
-        plug_x = s_rot.T @ rot[:, 0]
-        yaw_err = np.degrees(wrap_half_turn(np.arctan2(plug_x[1], plug_x[0])))
-        depth = -local_tip[2]
+        d = self.sim.data._data
+        pos, rot = d.xpos[self.plug_body_id], d.xmat[self.plug_body_id].reshape(3, 3)
+        s_rot = self._episode_rotations()[0]
+        tip = pos + rot[:, 2] * (PLUG_BODY_BOTTOM_Z + self.pin_length)  # the pin tip: along the plug's z axis
+        # Socket frame (z up), each vector as s_rot^T v: the scalars below are plain floats (math, not numpy).
+        x, y, z = ((tip - self.socket_entrance) @ s_rot).tolist()
+        axis_z = float(rot[:, 2] @ s_rot[:, 2])  # plug axis (pointing down along the pin), its socket-frame z
+        plug_x = rot[:, 0] @ s_rot
+        axis_err = math.degrees(math.acos(min(max(-axis_z, -1.0), 1.0)))
+        yaw_err = math.degrees(float(wrap_half_turn(math.atan2(plug_x[1], plug_x[0]))))
+        depth = -z
         # Below the bevel the socket is solid outside the hole: a tip centre off the hole's clearance
         # band there (by more than any contact penetration) has gone into a wall.
-        off_band = np.max(np.abs(local_tip[:2]) - self.clearance) > WALL_TOLERANCE
+        off_band = max(abs(x), abs(y)) - self.clearance > WALL_TOLERANCE
+        local_tip = (x, y)
         return OrderedDict(
             insertion_depth=float(depth),  # pin tip below the entrance plane (m)
             full_depth=float(self.pin_length),
             depth_error=float(self.pin_length - depth),  # > 0: not fully seated
             axis_angle_error=float(axis_err),  # deg
-            lateral_error=float(np.hypot(local_tip[0], local_tip[1])),  # pin tip vs hole axis (m)
+            lateral_error=math.hypot(*local_tip),  # pin tip vs hole axis (m)
             yaw_error=float(yaw_err),  # deg, in [-90, 90)
             pin_in_wall=bool(depth > self.chamfer + WALL_TOLERANCE and off_band),
         )
 
     def pin_penetration(self):
         """Deepest penetration (m) of the plug into the socket this step (0 if not touching)."""
-        d = self.sim.data
-        deepest = 0.0
-        plug_geoms = (self.pin_geom_id, self.plug_body_geom_id)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            pair = (c.geom1, c.geom2)
-            if (pair[0] in plug_geoms and pair[1] in self.socket_geom_ids) or \
-               (pair[1] in plug_geoms and pair[0] in self.socket_geom_ids):
-                deepest = max(deepest, -c.dist)
-        return deepest
+        d = self.sim.data._data
+        n = d.ncon
+        if n == 0:
+            return 0.0
+        con = d.contact
+        g1, g2 = con.geom1[:n], con.geom2[:n]
+        pair = (self._is_plug_geom[g1] & self._is_socket_geom[g2]) | (self._is_plug_geom[g2] & self._is_socket_geom[g1])
+        return float(max(0.0, -con.dist[:n][pair].min())) if pair.any() else 0.0
 
     # --------------------------------------------------------------- success
     def _check_success(self):
-        q = self._insertion_quantities()
+        return self._seated(self._insertion_quantities())
+
+    @staticmethod
+    def _seated(q):
+        """Success from the insertion quantities: the shoulder seated with the pin axis aligned."""
         return q["depth_error"] <= SUCCESS_DEPTH_TOL and q["axis_angle_error"] <= SUCCESS_AXIS_TOL_DEG
 
     def in_hand_slip(self):
         """How far the plug has moved in the grip since the reset: (shift (m), rotation (deg)) of its pose in the
         TCP frame against the reset's in-hand offset."""
         pos, rot = self.plug_pose()
-        tcp_pos, tcp_quat = self.tcp_pose()
-        r_tcp = quat_to_mat(tcp_quat)
-        shift = np.linalg.norm(r_tcp.T @ (pos - tcp_pos) - self.in_hand_pos)
-        turned = quat_to_mat(self.in_hand_quat).T @ r_tcp.T @ rot
+        d = self.sim.data._data
+        r_tcp = d.site_xmat[self.tcp_site_id].reshape(3, 3)
+        shift = np.linalg.norm(r_tcp.T @ (pos - d.site_xpos[self.tcp_site_id]) - self.in_hand_pos)
+        turned = self._episode_rotations()[1].T @ r_tcp.T @ rot
         angle = np.degrees(np.arccos(np.clip((np.trace(turned) - 1.0) / 2.0, -1.0, 1.0)))
         return float(shift), float(angle)
 
     def evaluate(self):
         """Base dict (success, unstable) + insertion_depth, full_depth, depth_error (m), axis_angle_error (deg),
         lateral_error (m), yaw_error (deg), pin_in_wall, penetration (m), in_hand_shift (m), in_hand_rotation (deg)."""
-        out = super().evaluate()
-        out.update(self._insertion_quantities())
+        q = self._insertion_quantities()
+        out = self._evaluation(self._seated(q), q)
         out["penetration"] = self.pin_penetration()
         out["in_hand_shift"], out["in_hand_rotation"] = self.in_hand_slip()
         return out
