@@ -151,7 +151,7 @@ def test_validity_refuses_episodes_whose_last_seed_is_out_of_range_before_any_ep
 
 
 def test_executor_v2_records_of_methods_without_a_residual_corrector_carry_over_to_v3(tmp_path, capsys):
-    from phaforce_bench.lib.version import comparable_versions
+    from phaforce_bench.core.versions import comparable_versions
 
     for method in ("dp", "dp_force", "rdp", "phaforce_wo_fast"):  # nothing they execute changed in version 3
         assert comparable_versions({**RUN, "method": method, "executor_version": 2}, "executor_version") == {"2", "3"}

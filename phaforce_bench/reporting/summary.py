@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from phaforce_bench.lib.stats import wilson_interval
-from phaforce_bench.lib.version import comparable_versions, recorded_version
+from phaforce_bench.core.versions import comparable_versions
+from phaforce_bench.lib.version import recorded_version
 
 SUMMARY_SUFFIX = ".summary.json"
 TRIALS_SUFFIX = ".jsonl"

@@ -26,7 +26,8 @@ import socket
 from pathlib import Path
 
 from phaforce_bench.reporting.summary import RESULTS, RUN, SUMMARY_GLOB, RecordError, read_summary, trials_path
-from phaforce_bench.lib.version import comparable_versions, recorded_version
+from phaforce_bench.core.versions import comparable_versions
+from phaforce_bench.lib.version import recorded_version
 
 LOCK_FILE = ".run.lock"
 # What the results of a folder depend on: a rerun into it must agree on these (tasks, methods and workers may
