@@ -76,6 +76,8 @@ class PolicyConfig:
     height_jitter: float = field(default=0.0, metadata=ADDED_LATER)
     # Method-specific profile overrides, merged over PROFILES by apply_profile (a subclass sets its own).
     profiles: ClassVar[dict] = {}
+    # Method-specific overrides by profile and training task, merged over TASK_PROFILES': {profile: {task: {...}}}.
+    task_profiles: ClassVar[dict] = {}
 
     def __post_init__(self):
         for name, allowed in (("obs_mode", ("image", "state")), ("gripper_obs", GRIPPER_OBS),
@@ -138,11 +140,12 @@ TASK_PROFILES = {
 
 def apply_profile(config, profile, task=None):
     """`config` with the overrides of `profile` (shared, then the config class's own, then the profile's for the
-    training task `task`, TASK_PROFILES); a clear error for an unknown profile name."""
+    training task `task`, TASK_PROFILES, then the config class's for that task, task_profiles); a clear error for an
+    unknown profile name."""
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}: expected one of {sorted(PROFILES)}")
     config = replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
-    for_task = TASK_PROFILES.get(profile, {}).get(task, {})
+    for_task = {**TASK_PROFILES.get(profile, {}).get(task, {}), **type(config).task_profiles.get(profile, {}).get(task, {})}
     return replace(config, **for_task) if for_task else config
 
 

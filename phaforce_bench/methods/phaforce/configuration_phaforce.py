@@ -55,6 +55,12 @@ class PhaForceConfig(PolicyConfig):
                   "num_heads": 4, "cap_train_steps": 10, "fast_train_steps": 10},
     }
 
+    # cpu, wiping: CAP trained on height-jittered frames. The demonstrations' board stands at one height, so a CAP
+    # trained on them reads contact from the TCP's height, and on the raised board read no contact in 5 of 14
+    # pressing trials, which shuts Fast's route and Slow's force gate; with 4 cm of jitter it reads the wrench
+    # (p_c >= 0.97) and the wiping rows of BENCHMARKS.md ("The wiping study", third and fourth sessions) use it.
+    task_profiles: ClassVar[dict] = {"cpu": {"wipe-id": {"cap_height_jitter": 0.04}}}
+
     def __post_init__(self):
         super().__post_init__()
         check_height_jitter(self.cap_height_jitter, self.obs_mode, name="cap_height_jitter")
