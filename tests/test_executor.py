@@ -72,7 +72,8 @@ def test_the_corrector_sees_the_slow_pose_with_its_standing_offset_the_pose_comm
     # In the demonstrations a corrector trains on there is no offset: the command it sees is the one executed.
     step = np.array([0.0, 0.0, 1e-4, 0.0, 0.0, 0.0])
     seen = []
-    policy = ChunkPolicy(lambda obs, slow, k: seen.append(np.array(slow)) or FastOutput(delta_xi=step, contact_prob=1.0))
+    policy = ChunkPolicy(lambda obs, slow, k: seen.append(np.array(slow))
+                         or FastOutput(delta_xi=step, contact_prob=1.0))
     _, rec = run_episode(env, SPEC, policy, seed=0, max_steps=8)
     np.testing.assert_array_equal(seen[0], rec["slow_action"][0])  # no offset yet: the bare slow pose
     for t in range(1, 8):

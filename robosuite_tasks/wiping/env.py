@@ -159,7 +159,6 @@ class Wiping(ContactRichEnv):
         self.marker_local = np.array([cell_center_local(i, j) for i, j in np.ndindex(*MARKER_CELLS)])
         self.erased = np.zeros(len(self.marker_geom_ids), dtype=bool)
         self.marker_world = np.zeros((len(self.marker_geom_ids), 3))
-        self._contact_force = np.zeros(6)
         self._force_sum, self._force_count = 0.0, 0
         self._normal_force = 0.0
         self._inside = np.zeros(len(self.marker_geom_ids), dtype=np.bool_)

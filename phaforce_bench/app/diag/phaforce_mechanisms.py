@@ -48,7 +48,8 @@ def wrench_gains(policy, wrench_raw, proprio, proprio_raw, history, p_c, belief)
                                       dtype=torch.float32)
             changes.append((route(cr, belief, p_c, masks)[:, ch], mixed_teacher(teacher, belief, p_c)[:, ch]))
         keep = routed[:, ch] > 0.5
-        out[int(ch)] = (float((changes[0][0] - changes[1][0])[keep].sum()), float((changes[0][1] - changes[1][1])[keep].sum()))
+        (fast_up, teacher_up), (fast_down, teacher_down) = changes
+        out[int(ch)] = (float((fast_up - fast_down)[keep].sum()), float((teacher_up - teacher_down)[keep].sum()))
     return out
 
 
@@ -142,7 +143,8 @@ def measure(policy, run, data):
 def table(paths):
     """One Markdown row per mechanisms JSON."""
     rows = ["| task | held-out steps | contact AUC: future / current label | phase accuracy: future / current "
-            "| Fast rel. L1 (all / active steps) | Fast wrench gain | alpha | injected share ‖v' - v‖ / ‖v‖: contact / free |",
+            "| Fast rel. L1 (all / active steps) | Fast wrench gain | alpha "
+            "| injected share ‖v' - v‖ / ‖v‖: contact / free |",
             "|---|---|---|---|---|---|---|---|"]
     for path in paths:
         d = json.loads(Path(path).read_text())
@@ -150,5 +152,6 @@ def table(paths):
         gain = ", ".join(f"{c} {g:.2f}" for c, g in d.get("fast_wrench_gain", {}).items()) or "-"
         rows.append(f"| {d['task']} | {d['steps']} ({d['held_out_demos']} demos) | {d['contact_auc_future']:.3f} / "
                     f"{d['contact_auc_current']:.3f} | {d['phase_acc_future']:.3f} / {d['phase_acc_current']:.3f} | "
-                    f"{fast} | {gain} | {d['alpha']:.2f} | {d['injected_share_contact']:.2f} / {d['injected_share_free']:.2f} |")
+                    f"{fast} | {gain} | {d['alpha']:.2f} | {d['injected_share_contact']:.2f} / "
+                    f"{d['injected_share_free']:.2f} |")
     return "\n".join(rows)

@@ -28,6 +28,8 @@ FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.
 
 
 RUNNER_PID = "PHAFORCE_BENCH_RUNNER_PID"  # set in a job's environment: the runner it watches (watch_runner)
+
+
 def job_settings():
     """What every job's environment sets, whichever backend starts it: one thread, and headless rendering."""
     return {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

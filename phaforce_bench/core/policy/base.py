@@ -145,7 +145,8 @@ def apply_profile(config, profile, task=None):
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}: expected one of {sorted(PROFILES)}")
     config = replace(config, **PROFILES[profile], **type(config).profiles.get(profile, {}))
-    for_task = {**TASK_PROFILES.get(profile, {}).get(task, {}), **type(config).task_profiles.get(profile, {}).get(task, {})}
+    for_task = {**TASK_PROFILES.get(profile, {}).get(task, {}),
+                **type(config).task_profiles.get(profile, {}).get(task, {})}
     return replace(config, **for_task) if for_task else config
 
 
