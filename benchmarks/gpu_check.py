@@ -22,7 +22,6 @@ from pathlib import Path
 
 METHODS = ("dp", "phaforce")
 TASK = "charger"
-STEP_FIELDS = {"main": "train_steps", "slow": "train_steps", "cap": "cap_train_steps", "fast": "fast_train_steps"}
 
 
 def device_name(device):
@@ -33,20 +32,9 @@ def device_name(device):
     return f"CPU: {platform.processor() or platform.machine()}"
 
 
-def timed_training(method, data, out, profile, steps, device):
-    """samples/s of each stage of `method` trained `steps` steps per stage on `device`."""
-    from phaforce_bench.app.train import train_method
-
-    overrides = {"obs_mode": "image", "train_steps": steps, "checkpoint_every": steps, "warmup_steps": 1}
-    if method == "phaforce":
-        overrides.update(cap_train_steps=steps, fast_train_steps=steps)
-    _, summary = train_method(method, data, out / "runs" / method, task=TASK, profile=profile, overrides=overrides,
-                              progress=False, log=lambda *a, **k: None, device=device)
-    return {stage: s["samples_per_s"] for stage, s in summary["stages"].items()}
-
-
 def projected_training_h(rates, profile):
     """Hours of training of the `paper` study on one device at the measured `rates` (method -> stage -> samples/s)."""
+    from phaforce_bench.app.perf import STAGE_STEP_FIELDS
     from phaforce_bench.app.runner.plan import plan_jobs, resolve_profile
     from phaforce_bench.app.train import resolved_config
 
@@ -58,13 +46,13 @@ def projected_training_h(rates, profile):
         measured = rates["phaforce" if job.method.startswith("phaforce") else "dp"]
         config = resolved_config(job.method, profile, task=job.task)
         for stage, rate in measured.items():
-            seconds += getattr(config, STEP_FIELDS[stage]) * config.batch_size / rate
+            seconds += getattr(config, STAGE_STEP_FIELDS[stage]) * config.batch_size / rate
     return seconds / 3600.0
 
 
 def main(out, device="cuda", profile="paper", steps=300, demos=4, calls=20):
     from phaforce_bench.app.collect import collect
-    from phaforce_bench.app.perf import corrector_latency, plan_latency
+    from phaforce_bench.app.perf import corrector_latency, plan_latency, train_throughput
     from phaforce_bench.app.train import check_device
 
     device = check_device(device)
@@ -76,7 +64,7 @@ def main(out, device="cuda", profile="paper", steps=300, demos=4, calls=20):
     results = {"device": device_name(device), "profile": profile, "steps_per_stage": steps, "demos": demos,
                "collect_s": time.perf_counter() - start, "samples_per_s": {}, "latency_ms": {}}
     for method in METHODS:
-        results["samples_per_s"][method] = timed_training(method, data, out, profile, steps, device)
+        results["samples_per_s"][method] = train_throughput(method, data, profile, "image", steps, device)["stages"]
         results["latency_ms"][f"{method}_plan"] = plan_latency(method, profile, "image", calls=calls, device=device)
     parts = corrector_latency("phaforce", profile, "image", calls=5 * calls, device=device)
     results["latency_ms"].update({f"phaforce_{k.removesuffix('_ms')}": v for k, v in parts.items()})

@@ -61,3 +61,22 @@ def test_a_device_this_machine_lacks_is_refused_before_any_work():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="--device cuda: this machine has no CUDA device"):
             check_device("cuda")
+
+
+
+def test_perf_train_times_every_stage_of_each_method_in_state_mode(smoke_run):
+    """`perf --train` without image data: the state row of each method, each training stage timed the same number
+    of steps and reported on its own (PhaForce's CAP, Slow and Fast; RDP's tokenizer and latent diffusion), the
+    run's rate between them."""
+    from phaforce_bench.app.perf import format_train_throughput, run_train_throughput
+
+    _, data = smoke_run("dp", "charger")
+    results = run_train_throughput(data, None, ("dp", "rdp", "phaforce"), log=lambda *a: None, steps=2)
+    assert set(results) == {"dp_cpu_state", "rdp_cpu_state", "phaforce_cpu_state"}  # no image rows without images
+    assert set(results["phaforce_cpu_state"]["stages"]) == {"cap", "slow", "fast"}
+    assert set(results["rdp_cpu_state"]["stages"]) == {"tokenizer", "latent"}
+    assert set(results["dp_cpu_state"]["stages"]) == {"main"}
+    for r in results.values():
+        rates = r["stages"].values()
+        assert all(rate > 0 for rate in rates) and min(rates) <= r["samples_per_s"] <= max(rates) and r["steps"] == 2
+    assert "cap " in format_train_throughput(results)

@@ -320,41 +320,59 @@ def format_plan_latency(results, methods=("dp", "dp_force")):
 
 # (profile, obs mode, training steps timed): image steps are ~100x dearer than state steps on a CPU.
 TRAIN_CONFIGS = (("cpu", "state", 200), ("cpu", "image", 6), ("paper", "image", 4))
+# The config field that sets each training stage's step count (TrainStage names of every method): a timing run
+# trains each stage the same number of steps and reports each stage's rate on its own.
+STAGE_STEP_FIELDS = {"main": "train_steps", "slow": "train_steps", "latent": "train_steps",
+                     "cap": "cap_train_steps", "fast": "fast_train_steps", "tokenizer": "tokenizer_train_steps"}
 
 
 def train_throughput(method, data, profile, obs_mode, steps, device="cpu"):
     """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data` on `device`,
-    through the real training loop (phaforce_bench.app.train.train_method) in a scratch folder; the
-    dataset load is timed apart."""
+    through the real training loop (phaforce_bench.app.train.train_method) in a scratch folder, every stage
+    `steps` steps; the dataset load is timed apart. Returns samples_per_s (of the whole run), train_wall_s,
+    setup_s, steps and stages {name: samples/s}."""
     import tempfile
 
-    from phaforce_bench.app.train import train_method
+    from phaforce_bench.app.train import resolved_config, train_method
 
+    config = resolved_config(method, profile, None)
+    overrides = {"obs_mode": obs_mode, "checkpoint_every": steps, "warmup_steps": 1,
+                 **{f: steps for f in set(STAGE_STEP_FIELDS.values()) if hasattr(config, f)}}
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         _, summary = train_method(method, data, tmp, profile=profile, progress=False, log=lambda *a, **k: None,
-                                  overrides={"obs_mode": obs_mode, "train_steps": steps, "checkpoint_every": steps,
-                                             "warmup_steps": 1}, device=device)
+                                  overrides=overrides, device=device)
         total = time.perf_counter() - start
-    return {"samples_per_s": summary["samples_per_s"], "train_wall_s": summary["wall_time_s"],
-            "setup_s": total - summary["wall_time_s"], "steps": steps}
+    stages = summary.get("stages", {})
+    wall = sum(s["wall_time_s"] for s in stages.values()) or summary["wall_time_s"]
+    samples = sum(s["samples_per_s"] * s["wall_time_s"] for s in stages.values()) or summary["samples_per_s"] * wall
+    return {"samples_per_s": samples / wall, "train_wall_s": wall, "setup_s": total - wall, "steps": steps,
+            "stages": {name: s["samples_per_s"] for name, s in stages.items()}}
 
 
-def run_train_throughput(state_data, image_data, methods=("dp", "dp_force"), log=print):
+def run_train_throughput(state_data, image_data=None, methods=("dp", "dp_force"), log=print, steps=None):
+    """train_throughput of every method in every TRAIN_CONFIGS row (the image rows only with image_data);
+    steps: every row timed over this many steps instead of its own."""
     results = {}
     for method in methods:
-        for profile, mode, steps in TRAIN_CONFIGS:
+        for profile, mode, row_steps in TRAIN_CONFIGS:
+            steps_timed = steps or row_steps
+            if mode == "image" and image_data is None:
+                continue
             key = f"{method}_{profile}_{mode}"
-            results[key] = train_throughput(method, state_data if mode == "state" else image_data, profile, mode, steps)
-            log(f"{key}: {results[key]['samples_per_s']:.1f} samples/s ({steps} steps)")
+            data = state_data if mode == "state" else image_data
+            results[key] = train_throughput(method, data, profile, mode, steps_timed)
+            log(f"{key}: {results[key]['samples_per_s']:.1f} samples/s ({steps_timed} steps)")
     return results
 
 
 def format_train_throughput(results):
-    rows = ["| network | obs | samples/s | steps timed | dataset load |", "|---|---|---|---|---|"]
+    rows = ["| network | obs | samples/s | per stage | steps timed | dataset load |", "|---|---|---|---|---|---|"]
     for key, r in results.items():
         method, profile, mode = key.rsplit("_", 2)
-        rows.append(f"| {method}, `{profile}` profile | {mode} | {r['samples_per_s']:.1f} | {r['steps']} "
+        stages = r.get("stages", {})
+        per_stage = ", ".join(f"{name} {rate:.0f}" for name, rate in stages.items()) if len(stages) > 1 else ""
+        rows.append(f"| {method}, `{profile}` profile | {mode} | {r['samples_per_s']:.1f} | {per_stage} | {r['steps']} "
                     f"| {r['setup_s']:.0f} s |")
     return "\n".join(rows)
 
@@ -379,9 +397,9 @@ def add_arguments(p):
                    help="--substeps: control steps of the expert's episode replayed per task")
     p.add_argument("--repeats", type=COUNT, default=5, help="--substeps: timed replays per task (medians)")
     p.add_argument("--methods", nargs="*",
-                   help="--plan / --corrector: the methods timed (default dp dp_force / phaforce)")
+                   help="--plan / --corrector / --train: the methods timed (default dp dp_force / phaforce / dp dp_force)")
     p.add_argument("--state-data", help="--train: a state-mode dataset")
-    p.add_argument("--image-data", help="--train: an image-mode dataset of the same task")
+    p.add_argument("--image-data", help="--train: an image-mode dataset of the same task (without it, state mode only)")
     p.add_argument("--threads", type=COUNT, help="torch threads for --plan / --train")
 
 
@@ -414,9 +432,11 @@ def main(args):
                                                   log=lambda m: print(m, file=sys.stderr)))
         table = format_substep_rates(record["results"])
     elif args.train:
-        if not (args.state_data and args.image_data):
-            raise SystemExit("perf --train needs --state-data and --image-data (datasets from phaforce-bench collect)")
-        record = command_record(run_train_throughput(args.state_data, args.image_data))
+        if not args.state_data:
+            raise SystemExit("perf --train needs --state-data (and for the image rows --image-data): datasets from "
+                             "phaforce-bench collect")
+        methods = tuple(args.methods or ("dp", "dp_force"))
+        record = command_record(run_train_throughput(args.state_data, args.image_data, methods))
         table = format_train_throughput(record["results"])
     else:
         record = command_record(run_perf(physics_steps=args.physics_steps, camera_steps=args.camera_steps,
