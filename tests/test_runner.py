@@ -210,10 +210,16 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
     job = next(j for j in jobs if j.method == "phaforce_wo_fast" and "0.03" in j.name)
     assert job.needs == ("derive phaforce_wo_fast on wipe-id",) and job.argv[-2:] == ["--env", "board_raise=0.03"]
     assert str(job.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id.summary.json")
+    # every training seed of a cell is swept, as the main table evaluates it (the cpu profile: 3 of PhaForce)
+    seed2 = next(j for j in jobs if j.method == "phaforce_wo_fast" and j.name.endswith("board_raise=0.03 seed 2"))
+    assert seed2.needs == ("derive phaforce_wo_fast on wipe-id seed 2",)
+    assert str(seed2.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id_seed2.summary.json")
+    assert "runs/phaforce_wo_fast_wipe-id_seed2/policy.pt" in " ".join(seed2.argv)
     latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))
-    assert latency[0].argv[-2:] == ["--latency", "0"] and len(latency) == 2 * len(evaluations(profile))
+    cells = sum(profile.seeds_of(m) for m, _ in evaluations(profile))
+    assert latency[0].argv[-2:] == ["--latency", "0"] and len(latency) == 2 * cells
     protocol = sweep_jobs(profile, tmp_path, *parse_sweep("early_stop=1,0"))  # the same policies to the horizon
-    v3, end_state = protocol[:2]
+    v3, end_state = (next(j for j in protocol if j.name == f"eval dp on charger at early_stop={v}") for v in (1, 0))
     assert v3.argv[-1] == "--resume" and end_state.argv[-1] == "--no-early-stop"
     assert str(end_state.done).endswith("sweeps/early_stop=0/eval_dp_charger.summary.json")
     for bad in ("board_raise", "board_raise=a,b", "=1"):

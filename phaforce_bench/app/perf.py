@@ -329,8 +329,9 @@ STAGE_STEP_FIELDS = {"main": "train_steps", "slow": "train_steps", "latent": "tr
 def train_throughput(method, data, profile, obs_mode, steps, device="cpu"):
     """Training samples/s of `method` with `profile` (obs_mode overridden) on the dataset `data` on `device`,
     through the real training loop (phaforce_bench.app.train.train_method) in a scratch folder, every stage
-    `steps` steps; the dataset load is timed apart. Returns samples_per_s (of the whole run), train_wall_s,
-    setup_s, steps and stages {name: samples/s}."""
+    `steps` steps; the dataset load is timed apart. Returns stages {name: samples/s}, samples_per_s (the stages'
+    rates combined in the profile's own numbers of steps per stage: what a full training of the profile runs at),
+    train_wall_s, setup_s and steps."""
     import tempfile
 
     from phaforce_bench.app.train import resolved_config, train_method
@@ -343,11 +344,12 @@ def train_throughput(method, data, profile, obs_mode, steps, device="cpu"):
         _, summary = train_method(method, data, tmp, profile=profile, progress=False, log=lambda *a, **k: None,
                                   overrides=overrides, device=device)
         total = time.perf_counter() - start
-    stages = summary.get("stages", {})
-    wall = sum(s["wall_time_s"] for s in stages.values()) or summary["wall_time_s"]
-    samples = sum(s["samples_per_s"] * s["wall_time_s"] for s in stages.values()) or summary["samples_per_s"] * wall
-    return {"samples_per_s": samples / wall, "train_wall_s": wall, "setup_s": total - wall, "steps": steps,
-            "stages": {name: s["samples_per_s"] for name, s in stages.items()}}
+    rates = {name: s["samples_per_s"] for name, s in summary["stages"].items()}
+    wall = sum(s["wall_time_s"] for s in summary["stages"].values())
+    # the whole method's rate in the profile's mix of stages (PhaForce `cpu`: 1500 CAP, 6000 Slow, 1500 Fast steps)
+    profile_steps = {name: getattr(config, STAGE_STEP_FIELDS[name]) for name in rates}
+    mixed = sum(profile_steps.values()) / sum(n / rates[name] for name, n in profile_steps.items())
+    return {"samples_per_s": mixed, "train_wall_s": wall, "setup_s": total - wall, "steps": steps, "stages": rates}
 
 
 def run_train_throughput(state_data, image_data=None, methods=("dp", "dp_force"), log=print, steps=None):
@@ -367,7 +369,8 @@ def run_train_throughput(state_data, image_data=None, methods=("dp", "dp_force")
 
 
 def format_train_throughput(results):
-    rows = ["| network | obs | samples/s | per stage | steps timed | dataset load |", "|---|---|---|---|---|---|"]
+    rows = ["| network | obs | samples/s (the profile's stage mix) | per stage | steps timed per stage | dataset load |",
+            "|---|---|---|---|---|---|"]
     for key, r in results.items():
         method, profile, mode = key.rsplit("_", 2)
         stages = r.get("stages", {})

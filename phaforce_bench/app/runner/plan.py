@@ -261,8 +261,9 @@ def sweep_tasks(profile, param):
 
 
 def sweep_jobs(profile, out, param, values):
-    """Eval jobs of every (method, task) of the run at each value of `param`, on the run's trained policies:
-    out/sweeps/<param>=<value>/eval_<method>_<task>.jsonl."""
+    """Eval jobs of every (method, task) of the run at each value of `param`, on each of the run's trained policies
+    (every training seed, as the main table: a curve of one seed carries that seed's variance):
+    out/sweeps/<param>=<value>/eval_<method>_<task>[_seed<k>].jsonl."""
     check_sweep_values(profile, param, values)
     jobs, tasks = [], sweep_tasks(profile, param)
     for method, task in evaluations(profile):
@@ -270,10 +271,12 @@ def sweep_jobs(profile, out, param, values):
             continue
         for value in values:
             option = EXECUTOR_SWEEPS[param][0](value) if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
-            jobs.append(_eval_job("eval", f"eval {method} on {task} at {param}={value:g}", out, method, task,
-                                  profile.trials, profile.eval_seed,
-                                  Path(out) / "sweeps" / f"{param}={value:g}" / f"eval_{method}_{task}.jsonl",
-                                  "--resume", *option))
+            folder = Path(out) / "sweeps" / f"{param}={value:g}"
+            for k in range(profile.seeds_of(method)):
+                jobs.append(_eval_job("eval", _named(f"eval {method} on {task} at {param}={value:g}", k), out, method,
+                                      task, profile.trials, profile.eval_seed,
+                                      folder / f"eval_{method}_{task}{_suffix(k)}.jsonl", "--resume", *option,
+                                      seed_index=k))
     return jobs
 
 
