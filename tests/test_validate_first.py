@@ -63,8 +63,8 @@ def test_a_seed_out_of_range_exits_2_naming_seed(argv, seed, capsys):
 def test_the_largest_seed_parses(capsys):
     from phaforce_bench.app.cli import build_parser
 
-    args = build_parser(verbs=["plot"]).parse_args(["plot", "--checkpoint", "p.pt", "--task", "t",
-                                                    "--out", "f.png", "--seed", str(MAX_SEED)])
+    args = build_parser(["plot"]).parse_args(["plot", "--checkpoint", "p.pt", "--task", "t", "--out", "f.png",
+                                              "--seed", str(MAX_SEED)])
     assert args.seed == MAX_SEED
 
 

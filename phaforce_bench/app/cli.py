@@ -42,28 +42,37 @@ VERBS = {
 }
 
 
-def build_parser(verbs=None, argv=None):
-    """The parser, with the arguments of `verbs` (default: every verb; main() passes only the one it runs).
+def lazy_subcommands(parser, table, package, dest, argv=None, **kw):
+    """Subcommands of `parser` from `table` (name -> (module of `package`, one line of help)); each module has
+    `add_arguments(parser[, argv])` and `main(args)`, which becomes the subcommand's `func`.
 
-    argv: the command line, handed to a verb with verbs of its own (diag) so it imports only the one named."""
-    parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    for verb, (name, text) in VERBS.items():
-        p = sub.add_parser(verb, help=text, description=text)
-        if verbs is None or verb in verbs:
-            module = importlib.import_module(f"phaforce_bench.app.{name}")
+    argv: the words after this command; only the module of the subcommand they name is imported, and handed the
+    words after its name if it takes `argv` (a subcommand with subcommands of its own, as diag). None: every one
+    (help and tests)."""
+    chosen = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
+    sub = parser.add_subparsers(dest=dest, required=True, **kw)
+    for name, (module_name, text) in table.items():
+        p = sub.add_parser(name, help=text, description=text)
+        if argv is None or name == chosen:
+            module = importlib.import_module(f"{package}.{module_name}")
             if "argv" in inspect.signature(module.add_arguments).parameters:
-                module.add_arguments(p, argv=None if argv is None else argv[argv.index(verb) + 1:])
+                module.add_arguments(p, argv=None if argv is None else argv[argv.index(name) + 1:])
             else:
                 module.add_arguments(p)
             p.set_defaults(func=module.main)
+    return sub
+
+
+def build_parser(argv=None):
+    """The parser; argv: the command line, whose verb alone is imported (None: every verb, for help tests)."""
+    parser = argparse.ArgumentParser(prog="phaforce-bench", description=__doc__.split("\n")[0])
+    lazy_subcommands(parser, VERBS, "phaforce_bench.app", "command", argv)
     return parser
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
-    verb = next((a for a in argv if not a.startswith("-")), None)
-    args = build_parser(verbs=[verb], argv=argv).parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     from phaforce_bench.app.runner.scheduler import watch_runner
 
     watch_runner()  # a job of `phaforce-bench run`: end with the runner, even one killed with SIGKILL

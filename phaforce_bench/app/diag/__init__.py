@@ -4,8 +4,6 @@ Each diagnostic is a module of this package with `add_arguments(parser)` and `ma
 (name -> (module, one line of help)); only the module of the diagnostic given is imported.
 """
 
-import importlib
-
 DIAGNOSTICS = {
     "mechanisms": ("mechanisms", "a PhaForce or RDP run's modules on its held-out demos: CAP anticipation, Fast vs "
                                  "teacher; RDP tokenizer reconstruction, wrench swap"),
@@ -34,15 +32,12 @@ DIAGNOSTICS = {
 
 
 def add_arguments(p, argv=None):
-    """argv: the words after `diag`; only the diagnostic they name is imported (None: every one, for --help tests)."""
-    chosen = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
-    sub = p.add_subparsers(dest="diagnostic", required=True, metavar="NAME")
-    for name, (module, text) in DIAGNOSTICS.items():
-        q = sub.add_parser(name, help=text, description=text)
-        q.set_defaults(diag_module=module)
-        if argv is None or name == chosen:
-            importlib.import_module(f"phaforce_bench.app.diag.{module}").add_arguments(q)
+    """argv: the words after `diag`; only the diagnostic they name is imported (None: every one, for --help tests).
+    Each diagnostic's `main` becomes args.func, which the CLI calls."""
+    from phaforce_bench.app.cli import lazy_subcommands
+
+    lazy_subcommands(p, DIAGNOSTICS, "phaforce_bench.app.diag", "diagnostic", argv, metavar="NAME")
 
 
-def main(args):
-    importlib.import_module(f"phaforce_bench.app.diag.{args.diag_module}").main(args)
+def main(args):  # not reached from the CLI (the diagnostic's own main is args.func); kept for callers of the verb
+    args.func(args)
