@@ -111,6 +111,8 @@ def test_trace_fast_one_row_per_board_height_and_seed(wipe, tmp_path):
     for r in out["rows"]:
         assert [s["t"] for s in r["steps"]] == [0, 4, 8]  # the window, one row per plan
         assert all(s["believed"] in ("pick", "approach", "wiping", "done") for s in r["steps"])
+        # the heights of the slow plan's command and of the TCP (m): the robot starts above the table, ~1 m up
+        assert all(0.5 < s["slow_z"] < 1.5 and 0.5 < s["tcp_z"] < 1.5 for s in r["steps"])
         assert 0 <= r["pressing_steps"] <= HORIZON
         if r["pressing_steps"]:
             assert 0.0 <= r["contact_prob"] <= 1.0 and 0.0 <= r["at_bound"] <= 1.0 and r["F_n"] > 3.0

@@ -2,8 +2,8 @@
 (F_n > 3 N): the median F_n, the median believed phase and contact probability, the Fast offset xi_t along the
 TCP's z (the integrator of phaforce_bench/core/fast.py, bounded at 5 cm) and how often it is at its bound, and the
 slow plan's command height against the demonstrations' (board_raise 0) for the same seed. `--steps 440-560`
-also prints every 4th control step of that window: F_n, p_c, the believed phase, Fast's residual delta_xi_z and the
-integrated offset xi_z, where a wipe's contact is lost.
+also prints every 4th control step of that window: F_n, p_c, the believed phase, Fast's residual delta_xi_z, the
+integrated offset xi_z and the heights of the slow plan's command and of the TCP, where a wipe's contact is lost.
 
     phaforce-bench diag trace-fast --checkpoint results/cpu/runs/phaforce_wipe-id/policy.pt --task wipe-id \\
         --board-raise 0,0.02,0.04 --seeds 1000,1001 [--steps 440-560]
@@ -29,14 +29,17 @@ def add_arguments(p):
 
 
 def step_rows(spec, ep, rec, steps):
-    """Every STEP_EVERY-th step of `steps` within the episode: F_n, p_c, believed phase, delta_xi_z and xi_z (mm)."""
+    """Every STEP_EVERY-th step of `steps` within the episode: F_n, p_c, believed phase, delta_xi_z and xi_z (mm),
+    and the heights (m) of the slow plan's command and of the TCP: whether a lost contact is Slow lifting or Fast
+    withdrawing."""
     force, _ = pressing(ep)
     rows = []
     for t in [s for s in steps if s < ep.length][::STEP_EVERY]:
         belief, xi, dxi = rec["phase_belief"][t], rec["offset"][t], rec["delta_xi"][t]
         rows.append({"t": int(t), "F_n": float(force[t]), "contact_prob": rec["contact_prob"][t],
                      "believed": spec.phase_names[int(np.argmax(belief))] if belief is not None else None,
-                     "delta_xi_z_mm": 1000 * float(dxi[2]), "xi_z_mm": 1000 * float(xi[2]) if xi is not None else None})
+                     "delta_xi_z_mm": 1000 * float(dxi[2]), "xi_z_mm": 1000 * float(xi[2]) if xi is not None else None,
+                     "slow_z": float(rec["slow_action"][t][2]), "tcp_z": float(ep.signals["tcp_pose"][t, 2])})
     return rows
 
 
@@ -83,6 +86,7 @@ def main(args):
             p_c = "-" if s["contact_prob"] is None else f"{s['contact_prob']:.2f}"
             xi = "-" if s["xi_z_mm"] is None else f"{s['xi_z_mm']:+.2f}"
             print(f"  board_raise {row['board_raise']} seed {row['seed']} t {s['t']:4d}: F_n {s['F_n']:5.1f} N, p_c "
-                  f"{p_c}, believed {s['believed']}, delta_xi_z {s['delta_xi_z_mm']:+.2f} mm, xi_z {xi} mm")
+                  f"{p_c}, believed {s['believed']}, delta_xi_z {s['delta_xi_z_mm']:+.2f} mm, xi_z {xi} mm, "
+                  f"slow plan z {s['slow_z']:.3f} m, TCP z {s['tcp_z']:.3f} m")
     probe.close()
     write_rows(args, rows)
