@@ -136,6 +136,16 @@ def test_a_killed_run_continues_where_it_stopped(tmp_path):
     assert set(timing["skipped"]) == set(first)
 
 
+def test_a_job_running_when_the_run_is_stopped_keeps_its_time_so_far(tmp_path):
+    """Its part counts toward its duration once a later session finishes it (report.recorded_durations)."""
+    records = []
+    with pytest.raises(KeyboardInterrupt):  # two slots: b starts, then the runner is killed as c would start
+        run_jobs(fake_jobs(tmp_path), tmp_path, workers=2, launch=launcher(tmp_path, stop_at="c"),
+                 log=lambda *a: None, on_change=records.append)
+    assert list(records[-1]["interrupted"]) == ["b"] and records[-1]["interrupted"]["b"] >= 0.0
+    assert "b" not in records[-1]["durations"]
+
+
 def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_machine(tmp_path):
     from phaforce_bench.app.runner.report import recorded_durations
     from phaforce_bench.app.runner.scheduler import FIRST_GUESS_S, Progress
@@ -155,6 +165,29 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
     assert progress.estimate(jobs[3]) == FIRST_GUESS_S["eval"]  # nothing of the kind timed
     assert progress.eta([jobs[2], jobs[3]], [], now=0.0) == (2000.0 + FIRST_GUESS_S["eval"]) / 2
     assert recorded_durations(tmp_path / "none") == {}
+    # a training stopped with its session and resumed by the next counts both parts; one still unfinished, none
+    (tmp_path / "run.json").write_text(json.dumps({"sessions": [
+        {"job_wall_s": {}, "job_interrupted_s": {"train dp on usb": 700.0, "train rdp on usb": 50.0}},
+        {"job_wall_s": {"train dp on usb": 300.0}}]}))
+    assert recorded_durations(tmp_path) == {"train dp on usb": 1000.0}
+
+
+def test_the_eta_scales_with_a_jobs_size_trainings_steps_and_evaluations_horizon(tmp_path):
+    """The cpu profile trains wiping for 12000 steps and the plug-in tasks for 6000; wiping's horizon is 1008 steps,
+    charger's 720: the same machine's seconds per sample and per episode step carry over between them."""
+    from phaforce_bench.app.runner.plan import plan_jobs
+    from phaforce_bench.app.runner.scheduler import Progress
+    from phaforce_bench.core.registry import get_task
+
+    jobs = {j.name: j for j in plan_jobs(resolve_profile("cpu", tasks=["charger", "wipe-id"], methods=["dp"]),
+                                         tmp_path)}
+    charger, wipe = jobs["train dp on charger"], jobs["train dp on wipe-id"]
+    assert wipe.work == 2 * charger.work == 2 * 6000 * 64
+    progress = Progress(list(jobs.values()), workers=2, log=lambda *a: None,
+                        history={"train dp on charger": 1200.0, "eval dp on charger": 100.0})
+    assert progress.estimate(wipe) == 2400.0
+    ratio = get_task("wipe-id").horizon / get_task("charger").horizon
+    assert progress.estimate(jobs["eval dp on wipe-id"]) == pytest.approx(100.0 * ratio)
 
 
 def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(tmp_path):

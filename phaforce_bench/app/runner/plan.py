@@ -97,6 +97,10 @@ class Job:
     method: str = ""
     slots: int = 1  # worker slots it takes: its own processes (collect spawns one episode worker per slot)
     gpus: float = 0.0  # GPUs it asks a Ray cluster for (a training on a GPU profile); the local backend shares one
+    # How much it does, in its kind's unit, for the ETA: a training the samples of its main stage (steps x batch),
+    # an evaluation or collection its episodes x the task's horizon; 1 for the rest. A 12000-step wiping training
+    # is then estimated at twice a 6000-step one from the same machine's seconds per sample.
+    work: float = 1.0
 
 
 def resolve_profile(name, tasks=None, methods=None, trials=None, workers=None, train_seeds=None):
@@ -152,7 +156,8 @@ def plan_jobs(profile, out):
         collect = add(Job("collect", f"collect {demo}", ["collect", "--task", demo, "--episodes", str(profile.demos),
                                                           "--obs", profile.obs_mode, "--seed", str(profile.demo_seed),
                                                           "--workers", str(profile.workers), "--out", str(data)],
-                          done=data.with_name(f"{data.name}.done"), task=demo, slots=profile.workers))
+                          done=data.with_name(f"{data.name}.done"), task=demo, slots=profile.workers,
+                          work=float(profile.demos * get_task(demo).horizon)))
         for k in range(profile.seeds_of(method)):
             fit = _fit_jobs(add, profile, out, method, demo, data, collect, k)
             add(_eval_job("eval", _named(f"eval {method} on {task}", k), out, method, task, profile.trials,
@@ -293,13 +298,14 @@ def video_jobs(profile, out):
 def _eval_job(kind, name, out, method, task, trials, seed, jsonl, *options, seed_index=0):
     """A `phaforce-bench eval` job of the run's policy for (method, task) (training seed `seed_index`) into `jsonl`;
     done once its summary exists; it waits for the job that makes the policy."""
-    demo = get_task(task).demo_task
-    jsonl = Path(jsonl)
+    spec = get_task(task)
+    demo, jsonl = spec.demo_task, Path(jsonl)
     return Job(kind, name, ["eval", "--checkpoint", str(_run_dir(out, method, demo, seed_index) / "policy.pt"),
                             "--task", task, "--trials", str(trials), "--seed", str(seed), "--out", str(jsonl),
                             *options],
                done=summary_path(jsonl),
-               needs=(_fit_job_name(method, demo, seed_index),), task=task, method=method)
+               needs=(_fit_job_name(method, demo, seed_index),), task=task, method=method,
+               work=float(trials * spec.horizon))
 
 
 def _fit_job_name(method, demo_task, k=0):
@@ -317,5 +323,8 @@ def _train_argv(method, task, data, profile, run, k=0):
 
 def _train_job(profile, name, argv, run, needs, task, method):
     """A training job; on a profile that trains on a GPU it asks for one (the Ray backend's num_gpus)."""
+    from phaforce_bench.core.policy import apply_profile
+
+    config = apply_profile(method_class(method).config_class(), profile.policy_profile, task)
     return Job("train", name, argv, done=run / "done", needs=needs, task=task, method=method,
-               gpus=1.0 if profile.train_device != "cpu" else 0.0)
+               gpus=1.0 if profile.train_device != "cpu" else 0.0, work=float(config.train_steps * config.batch_size))

@@ -27,13 +27,19 @@ from phaforce_bench.lib.version import code_version
 
 
 def recorded_durations(out):
-    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none)."""
+    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none): a job
+    stopped with its session and resumed by a later one (a training) counts all its parts."""
     path = Path(out) / "run.json"
     if not path.exists():
         return {}
     sessions = json.loads(path.read_text()).get("sessions", [])
-    return {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
+    done = {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
             if name not in session.get("failed", {})}
+    for session in sessions:
+        for name, s in session.get("job_interrupted_s", {}).items():
+            if name in done:
+                done[name] += s
+    return done
 
 
 def update_run_record(out, profile, command, timing, session=None):
@@ -50,7 +56,8 @@ def update_run_record(out, profile, command, timing, session=None):
                                "code_version": code_version(), "machine": machine_description(),
                                "wall_s": round(timing["wall_s"], 1), "jobs_run": len(timing["finished"]),
                                "jobs_skipped": len(timing["skipped"]), "failed": timing["failed"],
-                               "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()}})
+                               "job_wall_s": {k: round(v, 1) for k, v in timing["durations"].items()},
+                               "job_interrupted_s": {k: round(v, 1) for k, v in timing.get("interrupted", {}).items()}})
     record["total_wall_s"] = round(sum(s["wall_s"] for s in record["sessions"]), 1)
     atomic_write_json(path, record)
     return record

@@ -106,26 +106,26 @@ def _fmt(seconds):
 
 
 class Progress:
-    """Stage, job and an ETA. A job's estimate is the mean duration of the finished jobs of its kind and method
-    (a PhaForce training takes twice a DP one), else of its kind, else a first guess; `history` (job name ->
-    seconds, the jobs an earlier session of the same run finished: run.json) counts as finished, so a resumed
-    run's first ETA comes from this machine's durations."""
+    """Stage, job and an ETA. A job's estimate is its size (Job.work) times the mean seconds per unit of the
+    finished jobs of its kind and method (a PhaForce training sample costs more than a DP one), else of its kind,
+    else a first guess; `history` (job name -> seconds, the jobs an earlier session of the same run finished:
+    run.json) counts as finished, so a resumed run's first ETA comes from this machine's durations."""
 
     def __init__(self, jobs, workers, log, history=None):
         self.workers, self.log = workers, log
-        self.seen = {}  # (kind, method) -> [durations]
+        self.seen = {}  # (kind, method) -> [seconds per unit of work]
         by_name = {j.name: j for j in jobs}
         for name, seconds in (history or {}).items():
             if name in by_name:
                 self.add(by_name[name], seconds)
 
     def add(self, job, seconds):
-        self.seen.setdefault((job.kind, job.method), []).append(seconds)
+        self.seen.setdefault((job.kind, job.method), []).append(seconds / job.work)
 
     def estimate(self, job):
-        times = self.seen.get((job.kind, job.method)) or [t for (kind, _), ts in self.seen.items() if kind == job.kind
-                                                          for t in ts]
-        return sum(times) / len(times) if times else FIRST_GUESS_S.get(job.kind, 60.0)
+        rates = self.seen.get((job.kind, job.method)) or [r for (kind, _), rs in self.seen.items() if kind == job.kind
+                                                          for r in rs]
+        return job.work * sum(rates) / len(rates) if rates else FIRST_GUESS_S.get(job.kind, 60.0)
 
     def eta(self, pending, running, now):
         left = sum(self.estimate(j) for j in pending)
@@ -187,7 +187,8 @@ def _widened(job, free, pending, finished):
 
 def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False):
     """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
-    (name -> reason), "durations" (name -> s), "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
+    (name -> reason), "durations" (name -> s), "interrupted" (name -> s a job ran before the run was stopped),
+    "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
     on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
     s, timed by earlier sessions) informs the ETA; keep_evaluations: up_to_date's."""
     started_at = time.monotonic()
@@ -205,9 +206,10 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
     running = {}  # name -> (job, process, start, logfile)
     progress = Progress(jobs, workers, log, history)
 
-    def so_far():
+    def so_far(interrupted=None):
         return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),
-                "durations": dict(durations), "wall_s": time.monotonic() - started_at}
+                "durations": dict(durations), "interrupted": dict(interrupted or {}),
+                "wall_s": time.monotonic() - started_at}
 
     if skipped:
         log(f"{len(skipped)} of {len(jobs)} jobs already done (their outputs exist): skipped")
@@ -253,10 +255,12 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
             if running:
                 time.sleep(POLL_S)
     except BaseException:
+        now = time.monotonic()
+        cut = {name: now - start for name, (_, _, start, _) in running.items()}  # a resumed job's earlier part
         for job, proc, _, logfile in running.values():  # interrupted: stop the jobs; they left whole files only
             stop(proc)
             logfile.close()
         if on_change:  # the session's record keeps its wall time up to the interruption
-            on_change(so_far())
+            on_change(so_far(cut))
         raise
     return so_far()
