@@ -176,7 +176,7 @@ def test_the_eta_scales_with_a_jobs_size_trainings_steps_and_evaluations_horizon
     """The cpu profile trains wiping for 12000 steps and the plug-in tasks for 6000; wiping's horizon is 1008 steps,
     charger's 720: the same machine's seconds per sample and per episode step carry over between them."""
     from phaforce_bench.app.runner.plan import plan_jobs
-    from phaforce_bench.app.runner.scheduler import Progress
+    from phaforce_bench.app.runner.scheduler import FIRST_GUESS_S, Progress
     from phaforce_bench.core.registry import get_task
 
     jobs = {j.name: j for j in plan_jobs(resolve_profile("cpu", tasks=["charger", "wipe-id"], methods=["dp"]),
@@ -188,6 +188,13 @@ def test_the_eta_scales_with_a_jobs_size_trainings_steps_and_evaluations_horizon
     assert progress.estimate(wipe) == 2400.0
     ratio = get_task("wipe-id").horizon / get_task("charger").horizon
     assert progress.estimate(jobs["eval dp on wipe-id"]) == pytest.approx(100.0 * ratio)
+    # a run narrowed to wiping reads the folder's charger durations through the whole profile's jobs (`known`)
+    narrowed = [j for j in jobs.values() if j.task.startswith("wipe")]
+    alone = Progress(narrowed, workers=2, log=lambda *a: None, history={"train dp on charger": 1200.0})
+    assert alone.estimate(wipe) == FIRST_GUESS_S["train"]  # the charger job is not in the plan: no rate
+    known = Progress(narrowed, workers=2, log=lambda *a: None, history={"train dp on charger": 1200.0},
+                     known=list(jobs.values()))
+    assert known.estimate(wipe) == 2400.0
 
 
 def test_video_jobs_render_the_first_trial_of_every_evaluation_with_its_policy(tmp_path):

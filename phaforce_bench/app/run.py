@@ -71,18 +71,21 @@ def main(args):
     if not pairs:  # e.g. --methods phaforce_wo_fast --tasks drawer: the variant is evaluated on other tasks only
         raise ValueError(f"run --profile {profile.name}: the plan has no evaluation (methods {list(profile.methods)}, "
                          f"tasks {list(profile.tasks)}, ablations on their own tasks {dict(profile.ablations)})")
+    # The whole profile's jobs: the ETA reads the folder's earlier durations of other tasks and methods by name
+    # (a run narrowed to the wiping tasks estimates them from the plug-in trainings' seconds per sample).
+    known = plan_jobs(resolve_profile(args.profile, trials=args.trials, train_seeds=args.train_seeds), out)
     if args.dry_run:
         check_results_folder(out, profile, jobs)
-        print(plan_text(jobs, recorded_durations(out), profile.workers, args.keep_evaluations))
+        print(plan_text(jobs, recorded_durations(out), profile.workers, args.keep_evaluations, known))
         return
     check_writable(out / "run.json", "--out")
     command = command_line()
     with hold_folder(out, command):  # one runner per folder; its jobs hold it too, until the last has ended
         check_results_folder(out, profile, jobs)  # what the folder holds is this plan's, before a job is skipped
-        _run(args, profile, out, jobs, pairs, command)
+        _run(args, profile, out, jobs, pairs, command, known)
 
 
-def _run(args, profile, out, jobs, pairs, command):
+def _run(args, profile, out, jobs, pairs, command, known=()):
     """The run itself, in the folder this runner holds."""
     from phaforce_bench.app.runner.report import recorded_durations, update_run_record, write_report
     from phaforce_bench.app.runner.scheduler import run_jobs
@@ -109,7 +112,7 @@ def _run(args, profile, out, jobs, pairs, command):
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
         timing = run_jobs(jobs, out, workers, on_change=record_so_far, history=history,
-                          keep_evaluations=args.keep_evaluations, **backend)
+                          keep_evaluations=args.keep_evaluations, known=known, **backend)
     finally:
         signal.signal(signal.SIGTERM, previous)
         if stop_ray:

@@ -111,10 +111,10 @@ class Progress:
     else a first guess; `history` (job name -> seconds, the jobs an earlier session of the same run finished:
     run.json) counts as finished, so a resumed run's first ETA comes from this machine's durations."""
 
-    def __init__(self, jobs, workers, log, history=None):
+    def __init__(self, jobs, workers, log, history=None, known=()):
         self.workers, self.log = workers, log
         self.seen = {}  # (kind, method) -> [seconds per unit of work]
-        by_name = {j.name: j for j in jobs}
+        by_name = {j.name: j for j in (*known, *jobs)}  # known: jobs of the history outside this plan (other tasks)
         for name, seconds in (history or {}).items():
             if name in by_name:
                 self.add(by_name[name], seconds)
@@ -162,11 +162,11 @@ def up_to_date(jobs, keep_evaluations=False):
     return set(by_name) - run
 
 
-def plan_text(jobs, history=None, workers=2, keep_evaluations=False):
+def plan_text(jobs, history=None, workers=2, keep_evaluations=False, known=()):
     """What a run would do, without doing it: each job, whether it is done or would run and its estimate (the
-    ETA's), and the total."""
+    ETA's), and the total. known: Progress's."""
     skipped = up_to_date(jobs, keep_evaluations)
-    progress = Progress(jobs, workers, log=None, history=history)
+    progress = Progress(jobs, workers, log=None, history=history, known=known)
     todo = [j for j in jobs if j.name not in skipped]
     lines = [f"{'done' if j.name in skipped else 'to run':7s} {j.name}"
              + ("" if j.name in skipped else f"  (~{_fmt(progress.estimate(j))})") for j in jobs]
@@ -185,12 +185,14 @@ def _widened(job, free, pending, finished):
     return replace(job, argv=[*job.argv, "--workers", str(free)], slots=free)
 
 
-def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False):
+def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False,
+             known=()):
     """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "interrupted" (name -> s a job ran before the run was stopped),
     "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
     on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
-    s, timed by earlier sessions) informs the ETA; keep_evaluations: up_to_date's."""
+    s, timed by earlier sessions) informs the ETA, with `known` the jobs it names outside this plan (Progress);
+    keep_evaluations: up_to_date's."""
     started_at = time.monotonic()
     names = {j.name for j in jobs}
     if len(names) != len(jobs):  # running jobs are watched by name: a second of one name would go unwatched
@@ -204,7 +206,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
-    progress = Progress(jobs, workers, log, history)
+    progress = Progress(jobs, workers, log, history, known)
 
     def so_far(interrupted=None):
         return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),
