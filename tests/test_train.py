@@ -195,6 +195,18 @@ def test_resuming_with_another_optimisation_config_is_refused(tmp_path):
     assert train(make_policy(config), LinearData(), tmp_path, config=config, resume=True, **QUIET)["steps"] == 20
 
 
+def test_a_run_started_before_a_config_field_was_added_resumes_at_that_fields_default(tmp_path):
+    """A field added later (ADDED_LATER, e.g. height_jitter) is missing from an older run's train_state.pt; at its
+    default it is the behaviour that run trained with, so the resume goes on (it was refused: "None -> 0.0")."""
+    train(make_policy(make_config(train_steps=10)), LinearData(), tmp_path, **QUIET)
+    path = tmp_path / "train_state.pt"
+    state = torch.load(path, weights_only=True)
+    del state["config"]["height_jitter"]  # as a run saved before the field existed
+    torch.save(state, path)
+    config = make_config(train_steps=20)
+    assert train(make_policy(config), LinearData(), tmp_path, config=config, resume=True, **QUIET)["steps"] == 20
+
+
 def test_log_csv_has_a_row_per_interval_and_val_loss_at_checkpoints(tmp_path):
     config = make_config(train_steps=45, checkpoint_every=20)  # rows every 2 steps, checkpoints 20, 40, 45
     train(make_policy(config), LinearData(), tmp_path, val_data=LinearData(n=20, seed=1), **QUIET)

@@ -1,5 +1,6 @@
 """train_state.pt: everything a resumed run needs to continue bit-for-bit, read with clear errors."""
 
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -37,7 +38,9 @@ def read_train_state(path, policy, config):
         raise ValueError(f"{path}: not a phaforce-bench training state (expected format {STATE_FORMAT!r})")
     if state["method"] != policy.name:
         raise ValueError(f"{path}: a {state['method']!r} run, cannot resume it with {policy.name!r}")
-    saved, now = state["config"], config_dict(config)
+    # A field added to the config after the run started (ADDED_LATER) was, at its default, the behaviour then.
+    added = {f.name: f.default for f in dataclasses.fields(config) if f.metadata.get("added_later")}
+    saved, now = {**json.loads(json.dumps(added)), **state["config"]}, config_dict(config)
     changed = sorted(k for k in set(saved) | set(now) if k not in RESUMABLE_CHANGES and saved.get(k) != now.get(k))
     if changed:
         diff = ", ".join(f"{k}: {saved.get(k)!r} -> {now.get(k)!r}" for k in changed)
