@@ -20,23 +20,10 @@ def build(method, data, profile, stage_name):
     import torch
     from torch.utils.data import DataLoader
 
-    from phaforce_bench.app.train import resolved_config
-    from phaforce_bench.core.data import SequenceDataset, split_demos
-    from phaforce_bench.core.dataset import read_metadata
-    from phaforce_bench.core.registry import get_task, method_class
-    from phaforce_bench.core.training.rng import seed_everything
+    from phaforce_bench.app.train import build_training
     from phaforce_bench.core.training.schedule import ShuffleSampler
 
-    cls, spec = method_class(method), get_task(read_metadata(data)["task"])
-    config = resolved_config(method, profile, task=spec)
-    train_demos, _ = split_demos(data, val_fraction=0.1, seed=config.seed)
-    dataset = SequenceDataset(data, demos=train_demos, height_jitter=config.height_jitter, task=spec,
-                              obs_mode=config.obs_mode, cameras=config.cameras, n_obs_steps=config.n_obs_steps,
-                              horizon=config.horizon, wrench_window=config.wrench_window,
-                              gripper_obs=config.gripper_obs, gripper_levels=None, **cls.dataset_options(config))
-    seed_everything(config.seed)
-    policy = cls(config, dataset.shapes(), spec)
-    policy.fit_normalizer(dataset.stats())
+    policy, config, _, _, dataset, _ = build_training(method, data, profile=profile)
     policy.train()
     stages = [s.name for s in policy.training_stages()]
     stage = stage_name or ("slow" if "slow" in stages else stages[-1])

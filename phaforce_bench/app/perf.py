@@ -335,8 +335,9 @@ def train_throughput(method, data, profile, obs_mode, steps, device="cpu"):
     import tempfile
 
     from phaforce_bench.app.train import resolved_config, train_method
+    from phaforce_bench.core.dataset import read_metadata
 
-    config = resolved_config(method, profile, None)
+    config = resolved_config(method, profile, task=read_metadata(data)["task"])  # the task's own steps (wiping: 12000)
     overrides = {"obs_mode": obs_mode, "checkpoint_every": steps, "warmup_steps": 1,
                  **{f: steps for f in set(STAGE_STEP_FIELDS.values()) if hasattr(config, f)}}
     with tempfile.TemporaryDirectory() as tmp:

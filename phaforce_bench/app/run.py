@@ -85,7 +85,7 @@ def main(args):
         _run(args, profile, out, jobs, pairs, command, known)
 
 
-def _run(args, profile, out, jobs, pairs, command, known=()):
+def _run(args, profile, out, jobs, pairs, command, known):
     """The run itself, in the folder this runner holds."""
     from phaforce_bench.app.runner.report import recorded_durations, update_run_record, write_report
     from phaforce_bench.app.runner.scheduler import run_jobs

@@ -65,24 +65,27 @@ def resolved_config(method, profile, overrides=None, task=None):
     return config
 
 
-def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
-                 log=print, device="cpu"):
-    """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
+class TrainingSetup(typing.NamedTuple):
+    """What a training of `method` on a dataset starts from (build_training)."""
 
-    The demonstrations are split 90 / 10 into training and validation (seeded by the config), the
-    normaliser is fitted on the training split, and `train` runs. overrides: config fields set on top
-    of the profile (e.g. {"train_steps": 800}). task: a registered task name or TaskSpec; the
-    dataset must be of that task's demonstration task (`TaskSpec.demo_task`: wipe-ood trains on
-    wipe-id demonstrations; default: the task the file records). device: where the networks train ("cpu",
-    "cuda", "cuda:1"; checked before any work). Returns (policy, summary).
-    """
+    policy: object  # the method's network, initialised from config.seed, its normaliser fitted on train_data
+    config: object
+    spec: object  # the task trained for
+    demo_spec: object  # the task whose demonstrations it trains on (TaskSpec.demo_task)
+    train_data: object
+    val_data: object  # None without validation demonstrations
+
+
+def build_training(method, data, task=None, profile="cpu", overrides=None):
+    """The policy, config and datasets a training of `method` on the dataset file `data` starts from (train_method's,
+    and any benchmark that times a training step). The demonstrations are split 90 / 10 into training and validation
+    (seeded by the config) and the normaliser is fitted on the training split."""
     from phaforce_bench.core.data import SequenceDataset, split_demos
     from phaforce_bench.core.dataset import read_metadata
     from phaforce_bench.core.registry import get_task, method_class
     from phaforce_bench.lib.spec import TaskSpec
 
     cls = method_class(method)
-    device = check_device(device)
     task = read_metadata(data)["task"] if task is None else task
     spec = task if isinstance(task, TaskSpec) else get_task(task)
     demo_spec = spec if spec.demo_task == spec.name else get_task(spec.demo_task)
@@ -105,10 +108,27 @@ def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None
     seed_everything(config.seed)
     policy = cls(config, train_data.shapes(), spec)
     policy.fit_normalizer(train_data.stats())
+    return TrainingSetup(policy, config, spec, demo_spec, train_data, val_data)
+
+
+def train_method(method, data, out_dir, task=None, profile="cpu", overrides=None, resume=False, progress=True,
+                 log=print, device="cpu"):
+    """Train `method` on the dataset file `data` with a profile: the path of `phaforce-bench train`.
+
+    build_training makes the policy and the 90 / 10 split, and `train` runs. overrides: config fields set on top
+    of the profile (e.g. {"train_steps": 800}). task: a registered task name or TaskSpec; the
+    dataset must be of that task's demonstration task (`TaskSpec.demo_task`: wipe-ood trains on
+    wipe-id demonstrations; default: the task the file records). device: where the networks train ("cpu",
+    "cuda", "cuda:1"; checked before any work). Returns (policy, summary).
+    """
+    device = check_device(device)
+    setup = build_training(method, data, task, profile, overrides)
+    spec, demo_spec = setup.spec, setup.demo_spec
     meta = {"profile": profile, "task": spec.name, "train_task": demo_spec.name, "data": str(data)}
-    summary = train(policy, train_data, out_dir, val_data=val_data, resume=resume, progress=progress, log=log,
-                    meta=meta, device=device)
-    return policy, {**summary, "method": method, "profile": profile, "task": spec.name, "train_task": demo_spec.name}
+    summary = train(setup.policy, setup.train_data, out_dir, val_data=setup.val_data, resume=resume,
+                    progress=progress, log=log, meta=meta, device=device)
+    return setup.policy, {**summary, "method": method, "profile": profile, "task": spec.name,
+                          "train_task": demo_spec.name}
 
 
 # ---------------------------------------------------------------- `phaforce-bench train`

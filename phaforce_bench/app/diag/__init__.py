@@ -39,5 +39,5 @@ def add_arguments(p, argv=None):
     lazy_subcommands(p, DIAGNOSTICS, "phaforce_bench.app.diag", "diagnostic", argv, metavar="NAME")
 
 
-def main(args):  # not reached from the CLI (the diagnostic's own main is args.func); kept for callers of the verb
+def main(args):  # the verb's main by the CLI's contract; the diagnostic's own main, set by its subparser, overrides it
     args.func(args)
