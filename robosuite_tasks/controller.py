@@ -197,6 +197,7 @@ class CartesianImpedanceController:
         self._tau = np.zeros(len(self.qvel_idx))
         self._eye = np.eye(len(self.qvel_idx))
         self._goal = None  # set by reset(), once the simulation state is computed
+        self._pos_cmds, self._quat_cmds = np.empty((0, 3)), np.empty((0, 4))  # a period's commands (set_target)
 
     def reset(self):
         """Hold the current TCP pose (call after the simulation state was reset)."""
@@ -223,7 +224,8 @@ class CartesianImpedanceController:
         damping and null-space projector are refreshed at the current configuration.
         """
         (p0, q0), p1, q1 = self._goal, np.asarray(pos, dtype=np.float64), np.asarray(quat, dtype=np.float64)
-        self._pos_cmds, self._quat_cmds = np.empty((n_substeps, 3)), np.empty((n_substeps, 4))  # wxyz
+        if self._pos_cmds.shape[0] != n_substeps:  # reused from period to period (every step has the same count)
+            self._pos_cmds, self._quat_cmds = np.empty((n_substeps, 3)), np.empty((n_substeps, 4))  # wxyz
         _interpolated_commands(p0, q0, p1, q1, n_substeps, self._pos_cmds, self._quat_cmds)
         self._goal = (p1, q1)
         self._refresh_dynamics()

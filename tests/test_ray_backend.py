@@ -11,6 +11,7 @@ from phaforce_bench.app.runner.report import write_report
 from phaforce_bench.app.runner.scheduler import run_jobs
 
 ray = pytest.importorskip("ray")
+pytestmark = pytest.mark.long  # a Ray instance and the toy study twice: ~1.5 min
 
 
 def toy_folder(root, data):

@@ -6,6 +6,8 @@ must not. Collect, train_method and evaluate are the code paths of `phaforce-ben
 eval`. ~90 s.
 """
 
+import pytest
+
 from baselines.dp.modeling_dp import DiffusionPolicy
 from phaforce_bench.app.collect import collect
 from phaforce_bench.app.evaluate import evaluate
@@ -15,6 +17,8 @@ from tests import reach_task
 
 TRIALS = 8
 EVAL_SEED = 500  # collection uses seeds 0-39
+
+pytestmark = pytest.mark.long  # ~2.5 min on 2 cores: CI runs it in its second step
 
 
 def quiet(*args, **kwargs):

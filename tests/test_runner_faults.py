@@ -116,6 +116,7 @@ def toy_runner(out):
                   start_new_session=True)
 
 
+@pytest.mark.long
 def test_two_runners_on_one_folder_and_a_runner_killed_during_its_evaluation(tmp_path, monkeypatch, capsys):
     """The real CLI runner on a toy study, twice at once: one straight, into which a second runner is refused; the
     other killed with SIGKILL while its evaluation runs, which leaves no job behind, and rerun at once to the same

@@ -86,6 +86,7 @@ def test_a_second_evaluation_of_one_training_seed_is_refused_and_the_leaderboard
         load_summaries(sorted((tmp_path / "a").glob("*.summary.json")))
 
 
+@pytest.mark.long
 def test_a_toy_study_with_two_training_seeds_trains_two_policies_and_tabulates_both(tmp_path, smoke_run):
     """The real pipeline: two smoke trainings of DP on the same 2 usb demonstrations (train --seed 0 and 1), each
     evaluated on the same trial; one recipe (config hash), two policies, one table cell of 2 seeds."""

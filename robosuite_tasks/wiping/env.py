@@ -67,11 +67,11 @@ def _pair_normal_force(ncon, geom1, geom2, efc_address, dim, efc_force, geom_a, 
 def _cells_inside(cells, p, rot, half_x, half_y, inside):
     """inside[i] = cell centre i lies in the sponge's x-y rectangle: |R^T (c - p)|_xy <= half size."""
     for i in range(cells.shape[0]):
-        local = np.zeros(2)
-        for a in range(2):
-            for k in range(3):
-                local[a] += (cells[i, k] - p[k]) * rot[3 * k + a]  # (R^T (c - p))_a, rot row-major (9,)
-        inside[i] = abs(local[0]) <= half_x and abs(local[1]) <= half_y
+        local_x, local_y = 0.0, 0.0  # (R^T (c - p))_x,y, rot row-major (9,); scalars: no allocation per cell
+        for k in range(3):
+            local_x += (cells[i, k] - p[k]) * rot[3 * k]
+            local_y += (cells[i, k] - p[k]) * rot[3 * k + 1]
+        inside[i] = abs(local_x) <= half_x and abs(local_y) <= half_y
     return inside
 
 
