@@ -245,22 +245,24 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
 
     profile = resolve_profile("cpu", methods=["dp", "phaforce_wo_fast"])
     assert parse_sweep("board_raise=0,0.01,0.02") == ("board_raise", (0.0, 0.01, 0.02))
-    jobs = sweep_jobs(profile, tmp_path, *parse_sweep("board_raise=0,0.03"))
+    jobs = sweep_jobs(profile, tmp_path, *parse_sweep("board_raise=0,0.01,0.03"))
     assert {j.task for j in jobs} == {"wipe-id"}  # Wipe-OOD is Wipe-ID's shifted copy: the curve passes through it
-    job = next(j for j in jobs if j.method == "phaforce_wo_fast" and "0.03" in j.name)
-    assert job.needs == ("derive phaforce_wo_fast on wipe-id",) and job.argv[-2:] == ["--env", "board_raise=0.03"]
-    assert str(job.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id.summary.json")
+    # 0 is Wipe-ID's own evaluation and 0.03 Wipe-OOD's (the same environment): no job evaluates them again
+    assert all("board_raise=0.01" in j.name for j in jobs)
+    job = next(j for j in jobs if j.method == "phaforce_wo_fast")
+    assert job.needs == ("derive phaforce_wo_fast on wipe-id",) and job.argv[-2:] == ["--env", "board_raise=0.01"]
+    assert str(job.done).endswith("sweeps/board_raise=0.01/eval_phaforce_wo_fast_wipe-id.summary.json")
     # every training seed of a cell is swept, as the main table evaluates it (the cpu profile: 3 of PhaForce)
-    seed2 = next(j for j in jobs if j.method == "phaforce_wo_fast" and j.name.endswith("board_raise=0.03 seed 2"))
+    seed2 = next(j for j in jobs if j.method == "phaforce_wo_fast" and j.name.endswith("board_raise=0.01 seed 2"))
     assert seed2.needs == ("derive phaforce_wo_fast on wipe-id seed 2",)
-    assert str(seed2.done).endswith("sweeps/board_raise=0.03/eval_phaforce_wo_fast_wipe-id_seed2.summary.json")
+    assert str(seed2.done).endswith("sweeps/board_raise=0.01/eval_phaforce_wo_fast_wipe-id_seed2.summary.json")
     assert "runs/phaforce_wo_fast_wipe-id_seed2/policy.pt" in " ".join(seed2.argv)
-    latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))
     cells = sum(profile.seeds_of(m) for m, _ in evaluations(profile))
-    assert latency[0].argv[-2:] == ["--latency", "0"] and len(latency) == 2 * cells
+    latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))  # 0: the evaluation's own setting
+    assert latency[0].argv[-2:] == ["--latency", "6"] and len(latency) == cells
     protocol = sweep_jobs(profile, tmp_path, *parse_sweep("early_stop=1,0"))  # the same policies to the horizon
-    v3, end_state = (next(j for j in protocol if j.name == f"eval dp on charger at early_stop={v}") for v in (1, 0))
-    assert v3.argv[-1] == "--resume" and end_state.argv[-1] == "--no-early-stop"
+    end_state = next(j for j in protocol if j.name == "eval dp on charger at early_stop=0")
+    assert len(protocol) == cells and end_state.argv[-1] == "--no-early-stop"
     assert str(end_state.done).endswith("sweeps/early_stop=0/eval_dp_charger.summary.json")
     for bad in ("board_raise", "board_raise=a,b", "=1"):
         with pytest.raises(ValueError, match="expected PARAM=V1,V2"):
@@ -429,6 +431,37 @@ def test_keeping_evaluations_runs_only_what_the_missing_ones_need(tmp_path):
     for name in "ab":  # a fresh clone again: every evaluation recorded, nothing runs
         (tmp_path / f"{name}.done").unlink()
     assert up_to_date(jobs, keep_evaluations=True) == {"a", "b", "c", "d"} and up_to_date(jobs) == set()
+
+
+def test_a_sweep_point_that_is_one_of_the_runs_own_evaluations_is_planned_once_and_tabulated_from_it(tmp_path):
+    from phaforce_bench.app.runner.plan import sweep_aliases, sweep_point_source
+    from phaforce_bench.app.runner.report import record_sweep_aliases, sweep_tables
+
+    profile = resolve_profile("cpu", tasks=["wipe-id", "wipe-ood"], methods=["dp"])
+    assert sweep_point_source(profile, "wipe-id", "board_raise", 0.0) == "wipe-id"
+    assert sweep_point_source(profile, "wipe-id", "board_raise", 0.03) == "wipe-ood"
+    assert sweep_point_source(profile, "wipe-id", "board_raise", 0.02) is None
+    assert sweep_point_source(resolve_profile("cpu", tasks=["wipe-id"]), "wipe-id", "board_raise", 0.03) is None
+    assert sweep_point_source(profile, "wipe-id", "early_stop", 1) == "wipe-id"
+    aliases = sweep_aliases(profile, "board_raise", (0.0, 0.02, 0.03))
+    assert aliases == {0.0: {"wipe-id": ("wipe-id", ["dp"])}, 0.03: {"wipe-id": ("wipe-ood", ["dp"])}}
+
+    def record(path, task, successes, seed=None):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"run": {"method": "dp", "profile": "cpu", "task": task, "checkpoint_sha256": "a",
+                                            **({"train_seed": seed} if seed is not None else {})},
+                                    "results": {"task": task, "trials": 20, "successes": successes, "metrics": {}}}))
+
+    record(tmp_path / "eval" / "eval_dp_wipe-id.summary.json", "wipe-id", 16)
+    record(tmp_path / "eval" / "eval_dp_wipe-ood.summary.json", "wipe-ood", 2)
+    record(tmp_path / "eval" / "eval_dp_force_wipe-ood.summary.json", "wipe-ood", 9)  # not swept: not read
+    record(tmp_path / "sweeps" / "board_raise=0.02" / "eval_dp_wipe-id.summary.json", "wipe-id", 5)
+    record_sweep_aliases(tmp_path, "board_raise", aliases)
+    (param, table), = sweep_tables(tmp_path, profile)
+    assert table.header == ["Method", "board_raise=0", "board_raise=0.02", "board_raise=0.03"]
+    assert [v["method"] for v in table.values] == ["dp"]  # DP force-concat's Wipe-OOD record is no sweep point
+    assert [table.values[0][f"sr@{v}"] for v in ("0", "0.02", "0.03")] == pytest.approx([80, 25, 10])  # percent
+    assert "At board_raise=0.03 the cells are the Wipe-OOD evaluations (the same environment" in table.caption
 
 
 def test_a_sweep_of_policies_since_retrained_is_left_out_of_the_report(tmp_path):

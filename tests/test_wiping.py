@@ -157,6 +157,22 @@ def test_wiping_ood_raises_the_board_3cm_and_changes_nothing_else(id_env, ood_en
         np.testing.assert_array_equal(id_obs[key], ood_obs[key])
 
 
+def test_wiping_with_the_board_raised_3cm_is_the_wipe_ood_episode_step_for_step(ood_env, demo):
+    """What lets `run --sweep board_raise=...` read its 0.03 point from the Wipe-OOD evaluation (plan.sweep_aliases):
+    Wiping(board_raise=0.03) and WipingOOD give the same episode for the same seed and actions, to the bit."""
+    raised = make("Wiping", board_raise=OOD_BOARD_RAISE)
+    try:
+        for env in (raised, ood_env):
+            env.reset(seed=SEED)
+        for action in demo.actions:  # the ID demonstration open loop: grasp, carry, pressing the raised board
+            (a, *_, info_a), (b, *_, info_b) = raised.step(action), ood_env.step(action)
+            for key in a:
+                np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+            assert info_a["evaluate"] == info_b["evaluate"]
+    finally:
+        raised.close()
+
+
 def _press_sponge_on_board(env, extra_force):
     """Sponge lying at the board's centre, aligned with it, pushed down by `extra_force` N besides its weight."""
     env.reset(seed=SEED)

@@ -47,10 +47,10 @@ def add_arguments(p):
 
 
 def main(args):
-    from phaforce_bench.app.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_jobs,
-                                                video_jobs)
+    from phaforce_bench.app.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_aliases,
+                                                sweep_jobs, video_jobs)
     from phaforce_bench.app.runner.folder import check_results_folder, hold_folder
-    from phaforce_bench.app.runner.report import recorded_durations
+    from phaforce_bench.app.runner.report import record_sweep_aliases, recorded_durations
     from phaforce_bench.app.runner.scheduler import plan_text
     from phaforce_bench.lib.io import check_writable
 
@@ -62,9 +62,11 @@ def main(args):
     if args.backend == "local":
         warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
     out = Path(args.out or f"results/{profile.name}")
-    jobs = plan_jobs(profile, out)
+    jobs, aliases = plan_jobs(profile, out), []
     for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
-        jobs += sweep_jobs(profile, out, *parse_sweep(text))
+        param, values = parse_sweep(text)
+        jobs += sweep_jobs(profile, out, param, values)
+        aliases.append((param, sweep_aliases(profile, param, values)))  # points the run evaluates anyway
     if args.video:
         jobs += video_jobs(profile, out)
     pairs = evaluations(profile)
@@ -74,6 +76,10 @@ def main(args):
     # The whole profile's jobs: the ETA reads the folder's earlier durations of other tasks and methods by name
     # (a run narrowed to the wiping tasks estimates them from the plug-in trainings' seconds per sample).
     known = plan_jobs(resolve_profile(args.profile, trials=args.trials, train_seeds=args.train_seeds), out)
+    for param, by_value in aliases:
+        for value, by_task in sorted(by_value.items()):
+            for task, (source, _) in sorted(by_task.items()):
+                print(f"sweep {param}={value:g} on {task}: the {source} evaluations of the run, not run again")
     if args.dry_run:
         check_results_folder(out, profile, jobs)
         print(plan_text(jobs, recorded_durations(out), profile.workers, args.keep_evaluations, known))
@@ -82,6 +88,8 @@ def main(args):
     command = command_line()
     with hold_folder(out, command):  # one runner per folder; its jobs hold it too, until the last has ended
         check_results_folder(out, profile, jobs)  # what the folder holds is this plan's, before a job is skipped
+        for param, by_value in aliases:
+            record_sweep_aliases(out, param, by_value)
         _run(args, profile, out, jobs, pairs, command, known)
 
 

@@ -488,15 +488,19 @@ def paired_table(outcomes, profile=None, reference="phaforce", tasks=TASKS):
     return table
 
 
-def sweep_table(points, param, task):
+def sweep_table(points, param, task, sources=None):
     """A sweep's curve as a table: one row per method, one column per value of `param`, each cell the success
-    rate (%) and, on wiping, the mean F_n. points: {value: summaries (load_summaries) evaluated at that value}."""
+    rate (%) and, on wiping, the mean F_n. points: {value: summaries (load_summaries) evaluated at that value};
+    sources: {value: task} for the points that are a task's own evaluation (the caption names them)."""
     values = sorted(points)
     methods = []
     for summaries in points.values():
         methods += [m for (m, _), tasks in summaries.items() if task in tasks and m not in methods]
+    same = "".join(f" At {param}={v:g} the cells are the {TASK_LABELS.get(t, t)} evaluations"
+                   + (" themselves." if t == task else " (the same environment, trial for trial).")
+                   for v, t in sorted((sources or {}).items()) if v in points)
     table = Table(f"sweep_{param}_{task}", f"{TASK_LABELS.get(task, task)} across {param}: success rate (%)"
-                  + (" and mean F_n (N)" if task.startswith("wipe") else "") + " at each value.",
+                  + (" and mean F_n (N)" if task.startswith("wipe") else "") + " at each value." + same,
                   ["Method"] + [f"{param}={v:g}" for v in values],
                   csv_columns=["method"] + [f"{k}@{v:g}" for v in values for k in ("sr", "sr_lo", "sr_hi",
                                                                                  "mean_normal_force")])

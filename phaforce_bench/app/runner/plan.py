@@ -21,8 +21,9 @@ after every commit, documentation ones included; records carry it, and `leaderbo
 whose task or executor versions differ.
 """
 
+import inspect
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from phaforce_bench.core.registry import get_task, method_class
@@ -206,10 +207,14 @@ def _fit_jobs(add, profile, out, method, demo, data, collect, k):
                           run, (collect,), demo, method))
 
 
-# Sweepable settings of the executor and the protocol -> (their eval options at a value, the largest value). The
-# early_stop sweep evaluates the same policies under protocol v3 (1) and to the horizon (0, the count before v3).
-EXECUTOR_SWEEPS = {"latency_steps": (lambda v: ["--latency", str(v)], None),
-                   "early_stop": (lambda v: [] if v else ["--no-early-stop"], 1)}
+# Sweepable settings of the executor and the protocol -> (their eval options at a value, the largest value, the
+# evaluation's own setting). The early_stop sweep evaluates the same policies under protocol v3 (1) and to the
+# horizon (0, the count before v3).
+EXECUTOR_SWEEPS = {"latency_steps": (lambda v: ["--latency", str(v)], None, 0),
+                   "early_stop": (lambda v: [] if v else ["--no-early-stop"], 1, 1)}
+# TaskSpec fields a shifted copy of a task (train_task set) may change beside its environment's settings; any other
+# difference (horizon, phases, metrics, ...) makes its evaluation another experiment than the sweep point's.
+_COPY_FIELDS = ("name", "env", "env_kwargs", "gym_id", "description", "train_task", "validity_checks")
 
 
 def parse_sweep(text):
@@ -265,16 +270,85 @@ def sweep_tasks(profile, param):
     return tasks
 
 
+def _env_settings(spec):
+    """{parameter: value} of the environment a task evaluates in: its env_kwargs, else each declared parameter's
+    keyword default in the environment class (the first __init__ along the MRO that names it)."""
+    settings = {}
+    for name in spec.env_parameters():
+        if name in spec.env_kwargs:
+            settings[name] = spec.env_kwargs[name]
+            continue
+        for cls in spec.env_class.__mro__:
+            keyword = inspect.signature(cls.__init__).parameters.get(name) if "__init__" in vars(cls) else None
+            if keyword is not None:
+                settings[name] = keyword.default
+                break
+    return settings
+
+
+def _same_setting(a, b):
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isclose(float(a), float(b), rel_tol=0.0, abs_tol=1e-12)
+    return a == b
+
+
+def sweep_point_source(profile, task, param, value):
+    """The task of the run whose own evaluation is the sweep point (task, param=value) itself, or None.
+
+    The point is the task's own evaluation where `value` is the evaluation's own setting (an executor setting's
+    default, or the task's environment's); or a shifted copy's (a task of the run with train_task = task, e.g.
+    Wipe-OOD) whose environment class is the task's or a subclass, whose environment settings equal the task's
+    but for param = value, and whose declaration differs from the task's in nothing else (_COPY_FIELDS). Its trials
+    are then the point's trials, seed for seed: measured on the protocol-v2 `cpu` study, whose board_raise sweep
+    evaluated 0 and 0.03 on Wipe-ID again and gave trial for trial the Wipe-ID and Wipe-OOD records (100 of 100
+    trials each, every field but the run record and the task's name)."""
+    if param in EXECUTOR_SWEEPS:
+        return task if value == EXECUTOR_SWEEPS[param][2] else None
+    spec = get_task(task)
+    settings = _env_settings(spec)
+    if _same_setting(settings.get(param), value):
+        return task
+    for other in profile.tasks:
+        copy = get_task(other)
+        if copy.train_task != task or not issubclass(copy.env_class, spec.env_class):
+            continue
+        theirs = _env_settings(copy)
+        if (set(theirs) == set(settings) and _same_setting(theirs[param], value)
+                and all(_same_setting(theirs[k], settings[k]) for k in settings if k != param)
+                and all(getattr(copy, f.name) == getattr(spec, f.name) for f in fields(spec)
+                        if f.name not in _COPY_FIELDS)):
+            return other
+    return None
+
+
+def sweep_aliases(profile, param, values):
+    """{value: {task: (source task, methods)}}: the sweep's points that are evaluations of the run itself
+    (sweep_point_source), for the methods the run evaluates on both; sweep_jobs runs no job for them, and the
+    report reads them from out/eval (report.record_sweep_aliases)."""
+    planned = set(evaluations(profile))
+    aliases = {}
+    for task in sweep_tasks(profile, param):
+        for value in values:
+            source = sweep_point_source(profile, task, param, value)
+            methods = sorted(m for m, t in planned if t == task and (m, source) in planned) if source else []
+            if methods:
+                aliases.setdefault(value, {})[task] = (source, methods)
+    return aliases
+
+
 def sweep_jobs(profile, out, param, values):
     """Eval jobs of every (method, task) of the run at each value of `param`, on each of the run's trained policies
     (every training seed, as the main table: a curve of one seed carries that seed's variance):
-    out/sweeps/<param>=<value>/eval_<method>_<task>[_seed<k>].jsonl."""
+    out/sweeps/<param>=<value>/eval_<method>_<task>[_seed<k>].jsonl. A point that is one of the run's own
+    evaluations (sweep_aliases) gets no job."""
     check_sweep_values(profile, param, values)
-    jobs, tasks = [], sweep_tasks(profile, param)
+    jobs, tasks, aliases = [], sweep_tasks(profile, param), sweep_aliases(profile, param, values)
     for method, task in evaluations(profile):
         if task not in tasks:
             continue
         for value in values:
+            if method in aliases.get(value, {}).get(task, (None, ()))[1]:
+                continue
             option = EXECUTOR_SWEEPS[param][0](value) if param in EXECUTOR_SWEEPS else ["--env", f"{param}={value:g}"]
             folder = Path(out) / "sweeps" / f"{param}={value:g}"
             for k in range(profile.seeds_of(method)):

@@ -15,6 +15,7 @@
 import dataclasses
 import datetime
 import json
+import re
 from pathlib import Path
 
 from phaforce_bench.lib.io import atomic_write_json, atomic_write_text
@@ -67,21 +68,65 @@ def _checkpoint_sha(summary_file):
     return json.loads(Path(summary_file).read_text()).get(RUN, {}).get("checkpoint_sha256")
 
 
+SWEEP_ALIASES = "same_as.json"  # in sweeps/<param>=<value>/: the points that are the run's own evaluations
+
+
+def record_sweep_aliases(out, param, aliases):
+    """Write plan.sweep_aliases' points into out/sweeps/<param>=<value>/same_as.json ({task: {"source": task,
+    "methods": [...]}}), merged with what an earlier run of the folder recorded (its methods kept)."""
+    for value, by_task in aliases.items():
+        path = Path(out) / "sweeps" / f"{param}={value:g}" / SWEEP_ALIASES
+        recorded = json.loads(path.read_text()) if path.exists() else {}
+        for task, (source, methods) in by_task.items():
+            before = recorded.get(task, {})
+            kept = before.get("methods", []) if before.get("source") == source else []
+            recorded[task] = {"source": source, "methods": sorted(set(kept) | set(methods))}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(path, recorded)
+
+
+def _aliased_summaries(out, folder):
+    """({(method, profile): {task: results}}, {task: source}) of the points in `folder` that are out/eval's own
+    evaluations (same_as.json), keyed by the swept task."""
+    path = folder / SWEEP_ALIASES
+    if not path.exists():
+        return {}, {}
+    cells, sources = {}, {}
+    for task, alias in json.loads(path.read_text()).items():
+        source, methods = alias["source"], set(alias["methods"])
+        name = re.compile(rf"eval_(?P<method>.+)_{re.escape(source)}(_seed\d+)?\.summary\.json")  # plan's names
+        files = [f for f in sorted(Path(out, "eval").glob(SUMMARY_GLOB))
+                 if (match := name.fullmatch(f.name)) and match["method"] in methods]
+        if files:
+            sources[task] = source
+            for key, tasks in load_summaries(files).items():
+                cells.setdefault(key, {})[task] = tasks[source]
+    return cells, sources
+
+
 def sweep_tables(out, profile):
     """(parameter, table) for each (parameter, task) swept in out/sweeps/<param>=<value>/, from the sweep records of
     policies that out/eval evaluated (the same checkpoint file): a sweep of policies since retrained, e.g. one
-    committed beside a fresh clone's new training, is left out rather than mixed in."""
+    committed beside a fresh clone's new training, is left out rather than mixed in. A point that is one of the
+    run's own evaluations (same_as.json) is read from out/eval, and the table's caption says which."""
     current = {_checkpoint_sha(f) for f in Path(out, "eval").glob(SUMMARY_GLOB)}
-    points = {}  # param -> value -> summaries
+    points, sources = {}, {}  # param -> value -> summaries; param -> task -> value -> source task
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
         files = [f for f in sorted(folder.glob(SUMMARY_GLOB)) if _checkpoint_sha(f) in current]
-        if files:
-            points.setdefault(param, {})[float(value)] = load_summaries(files)
+        summaries = load_summaries(files) if files else {}
+        aliased, from_tasks = _aliased_summaries(out, folder)
+        for key, tasks in aliased.items():  # a record of the point itself (run before aliases existed) stands
+            for task, results in tasks.items():
+                summaries.setdefault(key, {}).setdefault(task, results)
+        for task, source in from_tasks.items():
+            sources.setdefault(param, {}).setdefault(task, {})[float(value)] = source
+        if summaries:
+            points.setdefault(param, {})[float(value)] = summaries
     tables = []
     for param, by_value in points.items():
         tasks = sorted({t for summaries in by_value.values() for tasks in summaries.values() for t in tasks})
-        tables += [(param, sweep_table(by_value, param, t)) for t in tasks]
+        tables += [(param, sweep_table(by_value, param, t, sources.get(param, {}).get(t))) for t in tasks]
     return tables
 
 
