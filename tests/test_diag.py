@@ -201,9 +201,15 @@ def test_openloop_gripper_one_row_per_demo_and_step_with_one_width_per_sample(wi
         assert 0.0 <= r["demo_width_min"] <= 0.1  # the expert's width commands (m)
 
 
-def _sweep_record(seed, success, phase, metrics):
+def _sweep_record(seed, success, phase, metrics, task="wipe-id"):
     return {"seed": seed, "success": success, "phase_reached": phase, "metrics": metrics,
-            "run": {"method": "phaforce", "task": "wipe-ood"}}
+            "run": {"method": "phaforce", "task": task, "checkpoint": "results/runs/phaforce_wipe-id/policy.pt"}}
+
+
+def _write_trials(path, rows):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    path.with_name(path.name.replace(".jsonl", ".summary.json")).write_text(json.dumps({"run": rows[0]["run"]}))
 
 
 def test_sweep_failures_counts_a_zero_cell_and_reruns_its_half_erased_trial(wipe, tmp_path):
@@ -212,17 +218,20 @@ def test_sweep_failures_counts_a_zero_cell_and_reruns_its_half_erased_trial(wipe
     (results / "runs").mkdir(parents=True)
     (results / "runs" / "phaforce_wipe-id").symlink_to(run)
     failed = [_sweep_record(1000, False, "wiping", {"wiping_score": 0.5, "mean_normal_force": 20.0,
-                                                    "over_pressure_ratio": 0.1}),
+                                                    "over_pressure_ratio": 0.1}, task="wipe-ood"),
               _sweep_record(1001, False, "pick", {"wiping_score": 0.0, "mean_normal_force": 0.0,
-                                                  "over_pressure_ratio": 0.0})]
+                                                  "over_pressure_ratio": 0.0}, task="wipe-ood")]
     solved = [_sweep_record(1000, True, "done", {"wiping_score": 1.0})]
-    for value, rows in (("0.03", failed), ("0", solved)):  # only the cell without a success is listed
-        folder = results / "sweeps" / f"board_raise={value}"
-        folder.mkdir(parents=True)
-        (folder / "eval_phaforce_wipe-ood.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    # only the cell without a success is listed; the 0.03 point is the run's Wipe-OOD evaluation (same_as.json)
+    _write_trials(results / "sweeps" / "board_raise=0" / "eval_phaforce_wipe-id.jsonl", solved)
+    _write_trials(results / "eval" / "eval_phaforce_wipe-ood.jsonl", failed)
+    (results / "sweeps" / "board_raise=0.03").mkdir()
+    (results / "sweeps" / "board_raise=0.03" / "same_as.json").write_text(
+        json.dumps({"wipe-id": {"source": "wipe-ood", "methods": ["phaforce"]}}))
     out = diag(tmp_path, "sweep-failures", "--results", str(results), "--rerun", "1", "--env", "horizon=12")
     (r,) = out["rows"]
-    assert (r["value"], r["method"], r["trials"]) == (0.03, "phaforce", 2)
+    assert (r["value"], r["method"], r["run"], r["task"], r["trials"]) == (0.03, "phaforce", "phaforce_wipe-id",
+                                                                          "wipe-id", 2)
     assert r["phase_reached"] == {"wiping": 1, "pick": 1}
     assert (r["trials_pressing"], r["mean_F_n"], r["half_erased_failed"]) == (1, 20.0, 1)
     (rerun,) = r["reruns"]

@@ -85,22 +85,32 @@ def record_sweep_aliases(out, param, aliases):
         atomic_write_json(path, recorded)
 
 
+def sweep_points(out, folder):
+    """[(summary file, swept task)] of a sweep folder out/sweeps/<param>=<value>/: its own records (swept task None:
+    the record's own), then the run's own evaluations in out/eval that its same_as.json names for a swept task."""
+    folder = Path(folder)
+    points = [(f, None) for f in sorted(folder.glob(SUMMARY_GLOB))]
+    path = folder / SWEEP_ALIASES
+    for task, alias in (json.loads(path.read_text()) if path.exists() else {}).items():
+        name = re.compile(rf"eval_(?P<method>.+)_{re.escape(alias['source'])}(_seed\d+)?\.summary\.json")  # plan's
+        points += [(f, task) for f in sorted(Path(out, "eval").glob(SUMMARY_GLOB))
+                   if (match := name.fullmatch(f.name)) and match["method"] in alias["methods"]]
+    return points
+
+
 def _aliased_summaries(out, folder):
     """({(method, profile): {task: results}}, {task: source}) of the points in `folder` that are out/eval's own
     evaluations (same_as.json), keyed by the swept task."""
-    path = folder / SWEEP_ALIASES
-    if not path.exists():
-        return {}, {}
+    by_task = {}
+    for f, task in sweep_points(out, folder):
+        if task is not None:
+            by_task.setdefault(task, []).append(f)
     cells, sources = {}, {}
-    for task, alias in json.loads(path.read_text()).items():
-        source, methods = alias["source"], set(alias["methods"])
-        name = re.compile(rf"eval_(?P<method>.+)_{re.escape(source)}(_seed\d+)?\.summary\.json")  # plan's names
-        files = [f for f in sorted(Path(out, "eval").glob(SUMMARY_GLOB))
-                 if (match := name.fullmatch(f.name)) and match["method"] in methods]
-        if files:
+    for task, files in by_task.items():
+        for key, tasks in load_summaries(files).items():
+            (source, results), = tasks.items()
+            cells.setdefault(key, {})[task] = results
             sources[task] = source
-            for key, tasks in load_summaries(files).items():
-                cells.setdefault(key, {})[task] = tasks[source]
     return cells, sources
 
 
@@ -113,7 +123,7 @@ def sweep_tables(out, profile):
     points, sources = {}, {}  # param -> value -> summaries; param -> task -> value -> source task
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
-        files = [f for f in sorted(folder.glob(SUMMARY_GLOB)) if _checkpoint_sha(f) in current]
+        files = [f for f, task in sweep_points(out, folder) if task is None and _checkpoint_sha(f) in current]
         summaries = load_summaries(files) if files else {}
         aliased, from_tasks = _aliased_summaries(out, folder)
         for key, tasks in aliased.items():  # a record of the point itself (run before aliases existed) stands
