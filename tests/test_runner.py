@@ -161,7 +161,10 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
     assert history == {"train dp on usb": 1000.0, "train phaforce on usb": 2000.0}  # a failed job's time is not one
     progress = Progress(jobs, workers=2, log=lambda *a: None, history=history)
     assert progress.estimate(jobs[2]) == 2000.0  # PhaForce on another task: PhaForce's time, not DP's
-    assert progress.estimate(job("train", "rdp", "usb")) == 1500.0  # no RDP timed yet: any training's mean
+    # not timed yet: the nearest timed base class's (w/o PB is a PhaForce, RDP a DP), else any training's mean
+    assert progress.estimate(job("train", "phaforce_wo_pb", "usb")) == 2000.0
+    assert progress.estimate(job("train", "rdp", "usb")) == 1000.0
+    assert progress.estimate(job("train", "toy", "usb")) == 1500.0
     assert progress.estimate(jobs[3]) == FIRST_GUESS_S["eval"]  # nothing of the kind timed
     assert progress.eta([jobs[2], jobs[3]], [], now=0.0) == (2000.0 + FIRST_GUESS_S["eval"]) / 2
     assert recorded_durations(tmp_path / "none") == {}
@@ -170,6 +173,15 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
         {"job_wall_s": {}, "job_interrupted_s": {"train dp on usb": 700.0, "train rdp on usb": 50.0}},
         {"job_wall_s": {"train dp on usb": 300.0}}]}))
     assert recorded_durations(tmp_path) == {"train dp on usb": 1000.0}
+    # a finished training's own logs carry its time over every session (a resume before job_interrupted_s existed,
+    # or a run of the job's command outside the runner): the larger of the two counts
+    run = tmp_path / "runs" / "phaforce_usb"
+    run.mkdir(parents=True)
+    (run / "done").touch()
+    for stage, elapsed in (("cap", 100.0), ("slow", 2500.0)):
+        (run / f"log_{stage}.csv").write_text(f"step,loss,elapsed_s\n25,1.0,10.0\n1500,0.1,{elapsed}\n")
+    trained = Job("train", "train phaforce on usb", [], done=run / "done", method="phaforce", task="usb")
+    assert recorded_durations(tmp_path, [trained]) == {"train dp on usb": 1000.0, "train phaforce on usb": 2600.0}
 
 
 def test_the_eta_scales_with_a_jobs_size_trainings_steps_and_evaluations_horizon(tmp_path):

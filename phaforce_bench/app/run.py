@@ -82,7 +82,7 @@ def main(args):
                 print(f"sweep {param}={value:g} on {task}: the {source} evaluations of the run, not run again")
     if args.dry_run:
         check_results_folder(out, profile, jobs)
-        print(plan_text(jobs, recorded_durations(out), profile.workers, args.keep_evaluations, known))
+        print(plan_text(jobs, recorded_durations(out, (*known, *jobs)), profile.workers, args.keep_evaluations, known))
         return
     check_writable(out / "run.json", "--out")
     command = command_line()
@@ -110,7 +110,7 @@ def _run(args, profile, out, jobs, pairs, command, known):
           f"{len({m for m, _ in pairs})} methods on {len(profile.tasks)} tasks, {len(jobs)} jobs, {workers} at "
           f"a time{where}; writing {out}")
     session = datetime.datetime.now().isoformat(timespec="seconds")
-    history = recorded_durations(out)  # before this session's record joins it: the ETA's durations
+    history = recorded_durations(out, (*known, *jobs))  # before this session's record joins it: the ETA's durations
 
     def record_so_far(timing):  # after every job: a killed run still reports the wall time it spent
         update_run_record(out, profile, command, timing, session)

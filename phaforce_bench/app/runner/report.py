@@ -12,6 +12,7 @@
     out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
 """
 
+import csv
 import dataclasses
 import datetime
 import json
@@ -27,20 +28,38 @@ from phaforce_bench.reporting.tables import (RecordError, all_rows, all_tables, 
 from phaforce_bench.lib.version import code_version
 
 
-def recorded_durations(out):
+def recorded_durations(out, jobs=()):
     """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none): a job
-    stopped with its session and resumed by a later one (a training) counts all its parts."""
+    stopped with its session and resumed by a later one (a training) counts all its parts. A finished training among
+    `jobs` counts at least the time its own logs carry over its sessions (logged_training_seconds): run.json kept
+    only the last part of a training resumed before it recorded interrupted parts, and none of one that another
+    process ran with the job's command."""
     path = Path(out) / "run.json"
-    if not path.exists():
-        return {}
-    sessions = json.loads(path.read_text()).get("sessions", [])
+    sessions = json.loads(path.read_text()).get("sessions", []) if path.exists() else []
     done = {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
             if name not in session.get("failed", {})}
     for session in sessions:
         for name, s in session.get("job_interrupted_s", {}).items():
             if name in done:
                 done[name] += s
+    for job in jobs:
+        if job.kind == "train" and job.done.exists():
+            logged = logged_training_seconds(job.done.parent)
+            if logged is not None and logged > done.get(job.name, 0.0):
+                done[job.name] = logged
     return done
+
+
+def logged_training_seconds(run):
+    """The seconds a training in folder `run` trained over all its sessions: the sum over its stages' logs
+    (log*.csv) of the last row's elapsed_s, which the training loop carries across a resume; None without logs."""
+    total = None
+    for log in sorted(Path(run).glob("log*.csv")):
+        with open(log, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if r.get("elapsed_s")]
+        if rows:
+            total = (total or 0.0) + float(rows[-1]["elapsed_s"])
+    return total
 
 
 def update_run_record(out, profile, command, timing, session=None):

@@ -123,9 +123,27 @@ class Progress:
         self.seen.setdefault((job.kind, job.method), []).append(seconds / job.work)
 
     def estimate(self, job):
-        rates = self.seen.get((job.kind, job.method)) or [r for (kind, _), rs in self.seen.items() if kind == job.kind
-                                                          for r in rs]
+        rates = (self.seen.get((job.kind, job.method)) or self._rates_of_a_base(job)
+                 or [r for (kind, _), rs in self.seen.items() if kind == job.kind for r in rs])
         return job.work * sum(rates) / len(rates) if rates else FIRST_GUESS_S.get(job.kind, 60.0)
+
+    def _rates_of_a_base(self, job):
+        """The rates of the nearest method whose policy class `job.method`'s derives from (w/o PB: PhaForce's; DP
+        force-concat: DP's), for a method not yet timed; [] if none is, or the method is not registered."""
+        from phaforce_bench.core.registry import method_class
+
+        timed = {}
+        for kind, method in self.seen:
+            if kind == job.kind and method:
+                try:
+                    timed.setdefault(method_class(method), method)
+                except ValueError:
+                    continue
+        try:
+            bases = method_class(job.method).__mro__[1:] if job.method else ()
+        except ValueError:
+            return []
+        return next((self.seen[(job.kind, timed[b])] for b in bases if b in timed), [])
 
     def eta(self, pending, running, now):
         left = sum(self.estimate(j) for j in pending)
