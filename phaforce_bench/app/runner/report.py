@@ -117,11 +117,11 @@ def sweep_points(out, folder):
     return points
 
 
-def _aliased_summaries(out, folder):
-    """({(method, profile): {task: results}}, {task: source}) of the points in `folder` that are out/eval's own
+def _aliased_summaries(points):
+    """({(method, profile): {task: results}}, {task: source}) of a folder's sweep_points that are out/eval's own
     evaluations (same_as.json), keyed by the swept task."""
     by_task = {}
-    for f, task in sweep_points(out, folder):
+    for f, task in points:
         if task is not None:
             by_task.setdefault(task, []).append(f)
     cells, sources = {}, {}
@@ -142,9 +142,10 @@ def sweep_tables(out, profile):
     points, sources = {}, {}  # param -> value -> summaries; param -> task -> value -> source task
     for folder in sorted(Path(out, "sweeps").glob("*=*")):
         param, _, value = folder.name.partition("=")
-        files = [f for f, task in sweep_points(out, folder) if task is None and _checkpoint_sha(f) in current]
+        folder_points = sweep_points(out, folder)
+        files = [f for f, task in folder_points if task is None and _checkpoint_sha(f) in current]
         summaries = load_summaries(files) if files else {}
-        aliased, from_tasks = _aliased_summaries(out, folder)
+        aliased, from_tasks = _aliased_summaries(folder_points)
         for key, tasks in aliased.items():  # a record of the point itself (run before aliases existed) stands
             for task, results in tasks.items():
                 summaries.setdefault(key, {}).setdefault(task, results)
