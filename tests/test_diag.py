@@ -79,7 +79,37 @@ def test_trace_wipe_one_row_per_seed_with_milestones_inside_the_episode(wipe, tm
         assert all(0 < f < HORIZON for f in r["gripper_flips"])
         assert all(0 < loss["t"] < HORIZON for loss in r["grip_losses"])
         assert all(0.0 <= s["erased"] <= 1.0 and s["F_n"] >= 0.0 for s in r["trace"])
+        assert all("command_depth_cm" in s for s in r["trace"])
+        assert r["strokes"]["pressing_steps"] >= 0
     assert capsys.readouterr().out.count("board-frame TCP") == 4
+    # the intervention on a board that is not raised shifts nothing: the same episodes
+    (tmp_path / "shifted").mkdir()
+    shifted = diag(tmp_path / "shifted", "trace-wipe", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+                   "--seeds", "1000-1001", "--board-at-demo-height", *SHORT)
+    assert shifted["rows"] == out["rows"]
+
+
+def test_stroke_figures_tell_a_held_back_stroke_from_a_stalled_command():
+    from phaforce_bench.app.diag.wiping import STALLED_SPEED, stroke_figures
+
+    dt, T = 1 / 24, 120
+    t = np.arange(T) * dt
+    force = np.full(T, 10.0)
+    force[:24] = 0.0  # a second in the air: not a pressing step
+    # the TCP sweeps along x at 2 cm/s, 1 cm under its command, which leads it by 1.5 cm
+    tcp = np.column_stack((0.02 * t, np.zeros(T), np.full(T, 0.83)))
+    cmd = tcp + [0.015, 0.0, -0.01]
+    f = stroke_figures(tcp, cmd, force, dt)
+    assert f["pressing_steps"] == T - 24 - 6  # the last window's steps have no speed
+    assert abs(f["tcp_speed_cm_s"] - 2.0) < 1e-9 and abs(f["command_speed_cm_s"] - 2.0) < 1e-9
+    assert abs(f["command_lead_cm"] - 1.5) < 1e-9 and abs(f["command_depth_cm"] - 1.0) < 1e-9
+    assert f["F_n"] == 10.0 and f["stalled_share"] == 0.0
+    # held back: the command runs on, the TCP stays; a stalled command: both stay
+    held = stroke_figures(np.repeat(tcp[:1], T, axis=0), cmd, force, dt)
+    assert held["stalled_share"] == 1.0 and held["command_speed_cm_s"] > 100 * STALLED_SPEED
+    still = stroke_figures(np.repeat(tcp[:1], T, axis=0), np.repeat(cmd[:1], T, axis=0), force, dt)
+    assert still["stalled_share"] == 1.0 and still["command_speed_cm_s"] == 0.0
+    assert stroke_figures(tcp, cmd, np.zeros(T), dt) == {"pressing_steps": 0}
 
 
 def test_grip_losses_are_releases_that_last():

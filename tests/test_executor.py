@@ -182,3 +182,52 @@ def test_the_start_hold_keeps_a_held_object_squeezed_and_an_empty_gripper_where_
     actor = SlowFastActor(ChunkPolicy(), get_task("drawer"))
     actor.reset({"tcp_pose": np.array([0.4, 0, 1.0, 1.0, 0, 0, 0]), "gripper_width": np.array([0.05])})
     assert actor.hold[7] == 0.05  # not holding anything (open wider than held_below): its opening, unchanged
+
+
+def test_shifted_perception_lowers_what_the_actor_sees_and_raises_its_commands_back():
+    from phaforce_bench.core.executor import ShiftedPerception
+
+    class Seeing:
+        phase = "wiping"
+
+        def __init__(self):
+            self.seen = []
+
+        def reset(self, obs):
+            self.seen.append(obs)
+
+        def act(self, obs):
+            self.seen.append(obs)
+            return np.concatenate((obs["tcp_pose"][:3], [0, 0, 0, 1], [0.02]))
+
+    inner = Seeing()
+    shifts = iter([0.0, 0.03])
+    actor = ShiftedPerception(inner, lambda: (lambda obs: next(shifts)), object_height_dims=(2,))
+    obs = {"tcp_pose": np.array([0.1, 0.2, 0.9, 0, 0, 0, 1.0]), "object_state": np.array([0.1, 0.2, 0.85, 1.0]),
+           "wrench": np.ones(6)}
+    actor.reset(obs)
+    action = actor.act(obs)
+    assert inner.seen[0]["tcp_pose"][2] == 0.9  # a zero shift: as measured
+    seen = inner.seen[1]
+    assert np.isclose(seen["tcp_pose"][2], 0.87) and np.isclose(seen["object_state"][2], 0.82)
+    assert seen["object_state"][3] == 1.0 and seen["tcp_pose"][0] == 0.1 and seen["wrench"] is obs["wrench"]
+    assert np.isclose(action[2], 0.9)  # the command raised back into the real frame
+    assert obs["tcp_pose"][2] == 0.9 and obs["object_state"][2] == 0.85  # the env's observation is not touched
+    assert actor.phase == "wiping"  # the actor's attributes show through
+
+
+def test_the_board_is_perceived_at_the_demonstrations_height_only_over_it_after_the_first_close():
+    from phaforce_bench.app.diag.wiping import board_at_demo_height
+
+    class Env:
+        def task_geometry(self):
+            return {"board_raise": 0.03, "board_pos": [0.5, 0.0, 0.81], "board_yaw": np.pi / 2,
+                    "board_half_size": [0.14, 0.10]}
+
+    shift = board_at_demo_height(Env(), held_below=0.065)()
+    over, off = [0.5, 0.12], [0.5, 0.3]  # yawed by 90 degrees: world y is the board's -x, half-size 0.14
+    obs = lambda xy, width: {"tcp_pose": np.array([*xy, 1.0, 0, 0, 0, 1]), "gripper_width": np.array([width])}
+    assert shift(obs(over, 0.08)) == 0.0  # the arm starts over the board, before any grasp
+    assert shift(obs(off, 0.05)) == 0.0  # the grasp, off the board
+    assert shift(obs(over, 0.05)) == 0.03 and shift(obs(over, 0.08)) == 0.03  # latched from the first close
+    assert shift(obs(off, 0.05)) == 0.0

@@ -148,7 +148,45 @@ class SlowFastActor:
         return executed
 
 
-def run_episode(env, spec, policy, seed, config=None, record_images=False, max_steps=None, early_stop=True):
+class ShiftedPerception:
+    """A diagnostic intervention: the actor perceives the scene lower than it stands by a shift (m) that may vary
+    with the state, the TCP's z and the task's object heights (TaskSpec.object_height_dims) of every observation,
+    and its commands are raised back by the same shift. Forces, images and everything relative are as measured.
+
+    make_shift() is called at each reset (after the env's, so it may read the episode's geometry) and returns
+    shift(obs) -> m for one observation. Where the shift equals a raised surface's height, the policy sees the
+    demonstrations' heights while the contact is the raised surface's: what it then does differently from the plain
+    run is what the absolute height made it do."""
+
+    def __init__(self, actor, make_shift, object_height_dims=()):
+        self.actor, self.make_shift, self.dims = actor, make_shift, list(object_height_dims)
+        self.shift, self.last_shift = None, 0.0
+
+    def __getattr__(self, name):  # phase, done, done_reason, records: the actor's
+        return getattr(self.actor, name)
+
+    def _seen(self, obs):
+        self.last_shift = float(self.shift(obs))
+        obs = dict(obs)
+        obs["tcp_pose"] = np.array(obs["tcp_pose"], dtype=np.float64)
+        obs["tcp_pose"][2] -= self.last_shift
+        if self.dims and "object_state" in obs:
+            obs["object_state"] = np.array(obs["object_state"], dtype=np.float64)
+            obs["object_state"][self.dims] -= self.last_shift
+        return obs
+
+    def reset(self, obs):
+        self.shift = self.make_shift()
+        self.actor.reset(self._seen(obs))
+
+    def act(self, obs):
+        action = np.array(self.actor.act(self._seen(obs)), dtype=np.float64)
+        action[2] += self.last_shift
+        return action
+
+
+def run_episode(env, spec, policy, seed, config=None, record_images=False, max_steps=None, early_stop=True,
+                wrap_actor=None):
     """One evaluation episode of `policy` on `env`: (Episode, the executor's per-step records).
 
     `seed` fixes the env's reset and the policy's sampling noise: the torch RNG is seeded with it
@@ -156,10 +194,13 @@ def run_episode(env, spec, policy, seed, config=None, record_images=False, max_s
     Protocol v3: the episode ends once the task's success condition has held for SUCCESS_HOLD_STEPS (0.5 s), and
     that hold is its success; early_stop=False runs on to the horizon and scores the state at the end (the
     protocol before v3, for diagnostics), the hold's step recorded all the same.
+    wrap_actor: a diagnostic's intervention between the env and the actor, wrap_actor(actor) -> an actor (e.g. a
+    ShiftedPerception); the records are then the inner actor's.
     """
     actor = SlowFastActor(policy, spec, config)
+    runner = wrap_actor(actor) if wrap_actor is not None else actor
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        episode = rollout(env, spec, lambda: actor, seed, record_images=record_images, max_steps=max_steps,
+        episode = rollout(env, spec, lambda: runner, seed, record_images=record_images, max_steps=max_steps,
                           success_hold=SUCCESS_HOLD_STEPS, stop_on_success=early_stop)
     return episode, actor.records

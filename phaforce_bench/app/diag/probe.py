@@ -135,10 +135,11 @@ class Probe:
     """One policy on one task: episodes over seeds through the executor, with per-step hooks.
 
     checkpoint: a policy.pt; task: a registered task name; env: environment parameters on top of the task's;
-    early_stop: end an episode once success has held for 0.5 s (protocol v3), else run it to the horizon.
+    early_stop: end an episode once success has held for 0.5 s (protocol v3), else run it to the horizon;
+    wrap_actor(actor, env): an intervention between the env and the executor's actor (run_episode's wrap_actor).
     """
 
-    def __init__(self, checkpoint, task, env=None, early_stop=True):
+    def __init__(self, checkpoint, task, env=None, early_stop=True, wrap_actor=None):
         from phaforce_bench.core.policy import load_policy
         from phaforce_bench.core.registry import get_task
 
@@ -149,6 +150,7 @@ class Probe:
         self._hook = None
         self._env, self._env_key = None, None
         self.early_stop = early_stop
+        self.wrap_actor = wrap_actor
 
     def on_correct(self, record):
         """Call record(obs, slow_action, chunk_index, chunk) before each policy.correct; keep its return in steps."""
@@ -177,7 +179,8 @@ class Probe:
 
         env = self.env(**params)
         self.steps = []
-        return run_episode(env, self.spec, self.policy, seed=seed, early_stop=self.early_stop)
+        wrap = (lambda actor: self.wrap_actor(actor, env)) if self.wrap_actor is not None else None
+        return run_episode(env, self.spec, self.policy, seed=seed, early_stop=self.early_stop, wrap_actor=wrap)
 
     def close(self):
         if self._env is not None:
@@ -185,8 +188,8 @@ class Probe:
         self._env, self._env_key = None, None
 
 
-def probe_from_args(args, *swept):
+def probe_from_args(args, *swept, wrap_actor=None):
     """A Probe of --checkpoint on --task with --env (refusing the `swept` parameters in it), after checking that
     --out can be written."""
     check_out(args)
-    return Probe(args.checkpoint, args.task, env_overrides(args, *swept), getattr(args, "early_stop", True))
+    return Probe(args.checkpoint, args.task, env_overrides(args, *swept), getattr(args, "early_stop", True), wrap_actor)

@@ -1,5 +1,5 @@
 """What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame, the
-grip's losses and the gripper command's flips."""
+grip's losses, the gripper command's flips and the strokes' figures."""
 
 import numpy as np
 
@@ -39,3 +39,60 @@ def board_frame(points, board_pos, board_yaw):
     c, s = np.cos(board_yaw), np.sin(board_yaw)
     d = np.asarray(points)[:, :2] - np.asarray(board_pos)[:2]
     return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+
+# A stroke's speed is read over a quarter second (6 control steps at f_c = 24 Hz): a diffusion chunk's per-step
+# jitter would otherwise read as motion.
+STROKE_WINDOW = 6  # control steps
+STALLED_SPEED = 0.01  # m/s: the sponge crossing the board slower than 1 cm/s while pressing is stalled
+
+
+def stroke_figures(tcp_pos, command_pos, force, dt):
+    """Where a wipe's strokes are held back, from one episode's pressing steps (F_n > PRESSED_FORCE).
+
+    tcp_pos, command_pos: (T, >=3) the TCP's position and the executed command's target at each step (world frame,
+    m); force: (T,) F_n (N); dt: the control period (s). Medians over the pressing steps of: the TCP's and the
+    command's lateral speeds over STROKE_WINDOW steps (cm/s), the command's lateral lead on the TCP (cm), its depth
+    below the TCP (cm: the impedance law presses with K_z times it) and F_n; and the share of pressing steps whose
+    TCP is stalled (< STALLED_SPEED). A command that runs ahead of a stalled TCP is held back by the contact; a
+    command that stalls with it is the policy's."""
+    tcp, cmd = np.asarray(tcp_pos, float), np.asarray(command_pos, float)
+    force = np.asarray(force, float)
+    pressing = force > PRESSED_FORCE
+    pressing[len(force) - STROKE_WINDOW:] = False  # a speed needs the window after the step
+    if not pressing.any():
+        return {"pressing_steps": 0}
+    w = STROKE_WINDOW
+
+    def speed(p):
+        v = np.full(len(p), np.nan)
+        v[:len(p) - w] = np.linalg.norm(p[w:, :2] - p[:-w, :2], axis=1) / (w * dt)
+        return v[pressing]
+
+    tcp_speed = speed(tcp)
+    return {"pressing_steps": int(pressing.sum()),
+            "tcp_speed_cm_s": float(np.median(tcp_speed) * 100),
+            "command_speed_cm_s": float(np.median(speed(cmd)) * 100),
+            "command_lead_cm": float(np.median(np.linalg.norm(cmd[pressing, :2] - tcp[pressing, :2], axis=1)) * 100),
+            "command_depth_cm": float(np.median(tcp[pressing, Z] - cmd[pressing, Z]) * 100),
+            "F_n": float(np.median(force[pressing])),
+            "stalled_share": float(np.mean(tcp_speed < STALLED_SPEED))}
+
+
+def board_at_demo_height(env, held_below):
+    """make_shift for core.executor.ShiftedPerception on a wiping env: the board's raise (its geometry's
+    `board_raise`, m) while the TCP is over the board's footprint after the gripper has first closed on something
+    (an observed width below `held_below`, TaskSpec.gripper_held_below), 0 before and elsewhere. The arm starts over
+    the board and the sponge lies on the table, which is not raised: the approach and the grasp are perceived as they
+    are, and only the carry onto the board and the wipe see the demonstrations' heights."""
+    def make_shift():
+        g = env.task_geometry()
+        lift, pos, yaw, half = g["board_raise"], g["board_pos"], g["board_yaw"], g["board_half_size"]
+        closed = [False]
+
+        def shift(obs):
+            closed[0] = closed[0] or float(np.atleast_1d(obs["gripper_width"])[0]) < held_below
+            x, y = board_frame(np.asarray(obs["tcp_pose"], float)[None, :2], pos, yaw)[0]
+            return lift if closed[0] and abs(x) <= half[0] and abs(y) <= half[1] else 0.0
+        return shift
+    return make_shift
