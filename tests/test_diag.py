@@ -81,6 +81,7 @@ def test_trace_wipe_one_row_per_seed_with_milestones_inside_the_episode(wipe, tm
         assert all(0.0 <= s["erased"] <= 1.0 and s["F_n"] >= 0.0 for s in r["trace"])
         assert all("command_depth_cm" in s for s in r["trace"])
         assert r["strokes"]["pressing_steps"] >= 0
+    assert out["summary"]["trials"] == 2 and out["summary"]["successes"] == sum(r["success"] for r in out["rows"])
     assert capsys.readouterr().out.count("board-frame TCP") == 4
     # the intervention on a board that is not raised shifts nothing: the same episodes
     (tmp_path / "shifted").mkdir()

@@ -77,6 +77,14 @@ def demo_strokes(path):
     return {"demos": len(demos), "pressed": len(pressed), "median": median}
 
 
+def strokes_summary(rows):
+    """Over a run's rows: the successes, and the median over the trials that press of each stroke figure."""
+    pressed = [r["strokes"] for r in rows if r["strokes"]["pressing_steps"]]
+    median = {k: float(np.median([f[k] for f in pressed])) for k in STROKE_KEYS} if pressed else {}
+    return {"trials": len(rows), "successes": sum(bool(r["success"]) for r in rows), "pressed": len(pressed),
+            "median": median}
+
+
 def strokes_line(figures):
     """One line of stroke figures (stroke_figures, or the demonstrations' medians)."""
     if "F_n" not in figures:
@@ -120,4 +128,7 @@ def main(args):
                   f"z {s['z']:.3f}, command ({s['command_x_cm']:6.1f}, {s['command_y_cm']:6.1f}) cm, depth "
               f"{s['command_depth_cm']:4.1f} cm, F_n {s['F_n']:5.1f} N, erased {s['erased']:.2f}")
     probe.close()
-    write_rows(args, rows, **({"demonstrations": demos} if demos else {}))
+    summary = strokes_summary(rows)
+    print(f"{summary['successes']}/{summary['trials']} successes; strokes, the median over the {summary['pressed']} "
+          f"trials that press: {strokes_line(summary['median'])}")
+    write_rows(args, rows, summary=summary, **({"demonstrations": demos} if demos else {}))
