@@ -136,7 +136,7 @@ class Probe:
 
     checkpoint: a policy.pt; task: a registered task name; env: environment parameters on top of the task's;
     early_stop: end an episode once success has held for 0.5 s (protocol v3), else run it to the horizon;
-    wrap_actor(actor, env): an intervention between the env and the executor's actor (run_episode's wrap_actor).
+    wrap_actor(actor, env, spec): an intervention between the env and the executor's actor (run_episode's wrap_actor).
     """
 
     def __init__(self, checkpoint, task, env=None, early_stop=True, wrap_actor=None):
@@ -179,7 +179,7 @@ class Probe:
 
         env = self.env(**params)
         self.steps = []
-        wrap = (lambda actor: self.wrap_actor(actor, env)) if self.wrap_actor is not None else None
+        wrap = (lambda actor: self.wrap_actor(actor, env, self.spec)) if self.wrap_actor is not None else None
         return run_episode(env, self.spec, self.policy, seed=seed, early_stop=self.early_stop, wrap_actor=wrap)
 
     def close(self):

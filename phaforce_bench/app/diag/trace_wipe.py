@@ -72,17 +72,21 @@ def demo_strokes(path):
     with h5py.File(path, "r") as f:
         demos = [stroke_figures(f[f"data/{k}/obs/tcp_pose"][:, :3], f[f"data/{k}/actions"][:, :3],
                                 f[f"data/{k}/evaluate/normal_force"][:], 1.0 / CONTROL_FREQ) for k in demo_keys(f)]
-    pressed = [d for d in demos if d["pressing_steps"]]
-    median = {k: float(np.median([d[k] for d in pressed])) for k in STROKE_KEYS} if pressed else {}
-    return {"demos": len(demos), "pressed": len(pressed), "median": median}
+    pressed, median = _median_strokes(demos)
+    return {"demos": len(demos), "pressed": pressed, "median": median}
 
 
 def strokes_summary(rows):
     """Over a run's rows: the successes, and the median over the trials that press of each stroke figure."""
-    pressed = [r["strokes"] for r in rows if r["strokes"]["pressing_steps"]]
-    median = {k: float(np.median([f[k] for f in pressed])) for k in STROKE_KEYS} if pressed else {}
-    return {"trials": len(rows), "successes": sum(bool(r["success"]) for r in rows), "pressed": len(pressed),
+    pressed, median = _median_strokes([r["strokes"] for r in rows])
+    return {"trials": len(rows), "successes": sum(bool(r["success"]) for r in rows), "pressed": pressed,
             "median": median}
+
+
+def _median_strokes(figures):
+    """(how many of `figures` (stroke_figures of episodes) press, {figure: its median over those}; {} if none)."""
+    pressed = [f for f in figures if f["pressing_steps"]]
+    return len(pressed), ({k: float(np.median([f[k] for f in pressed])) for k in STROKE_KEYS} if pressed else {})
 
 
 def strokes_line(figures):
@@ -105,10 +109,9 @@ def main(args):
     if args.board_at_demo_height:
         from phaforce_bench.core.executor import ShiftedPerception
 
-        wrap = lambda actor, env: ShiftedPerception(actor, board_at_demo_height(env, env_spec.gripper_held_below),
-                                                    env_spec.object_height_dims)
+        def wrap(actor, env, spec):
+            return ShiftedPerception(actor, board_at_demo_height(env, spec.gripper_held_below), spec.object_height_dims)
     probe = probe_from_args(args, wrap_actor=wrap)
-    env_spec = probe.spec
     rows = []
     for seed in args.seeds:
         ep, _ = probe.episode(seed)
@@ -126,7 +129,7 @@ def main(args):
         for s in r["trace"]:
             print(f"  t {s['t']:3d}: board-frame TCP ({s['board_x_cm']:6.1f}, {s['board_y_cm']:6.1f}) cm, "
                   f"z {s['z']:.3f}, command ({s['command_x_cm']:6.1f}, {s['command_y_cm']:6.1f}) cm, depth "
-              f"{s['command_depth_cm']:4.1f} cm, F_n {s['F_n']:5.1f} N, erased {s['erased']:.2f}")
+                  f"{s['command_depth_cm']:4.1f} cm, F_n {s['F_n']:5.1f} N, erased {s['erased']:.2f}")
     probe.close()
     summary = strokes_summary(rows)
     print(f"{summary['successes']}/{summary['trials']} successes; strokes, the median over the {summary['pressed']} "

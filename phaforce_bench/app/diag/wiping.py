@@ -88,11 +88,12 @@ def board_at_demo_height(env, held_below):
     def make_shift():
         g = env.task_geometry()
         lift, pos, yaw, half = g["board_raise"], g["board_pos"], g["board_yaw"], g["board_half_size"]
-        closed = [False]
+        closed = False
 
         def shift(obs):
-            closed[0] = closed[0] or float(np.atleast_1d(obs["gripper_width"])[0]) < held_below
+            nonlocal closed
+            closed = closed or float(np.atleast_1d(obs["gripper_width"])[0]) < held_below
             x, y = board_frame(np.asarray(obs["tcp_pose"], float)[None, :2], pos, yaw)[0]
-            return lift if closed[0] and abs(x) <= half[0] and abs(y) <= half[1] else 0.0
+            return lift if closed and abs(x) <= half[0] and abs(y) <= half[1] else 0.0
         return shift
     return make_shift

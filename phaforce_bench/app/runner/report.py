@@ -12,7 +12,6 @@
     out/run.json                      the command, the resolved profile, code version, machine, seeds, wall times
 """
 
-import csv
 import dataclasses
 import datetime
 import json
@@ -53,13 +52,10 @@ def recorded_durations(out, jobs=()):
 def logged_training_seconds(run):
     """The seconds a training in folder `run` trained over all its sessions: the sum over its stages' logs
     (log*.csv) of the last row's elapsed_s, which the training loop carries across a resume; None without logs."""
-    total = None
-    for log in sorted(Path(run).glob("log*.csv")):
-        with open(log, newline="") as f:
-            rows = [r for r in csv.DictReader(f) if r.get("elapsed_s")]
-        if rows:
-            total = (total or 0.0) + float(rows[-1]["elapsed_s"])
-    return total
+    from phaforce_bench.core.training.csvlog import last_elapsed
+
+    stages = [s for s in map(last_elapsed, sorted(Path(run).glob("log*.csv"))) if s is not None]
+    return sum(stages) if stages else None
 
 
 def update_run_record(out, profile, command, timing, session=None):

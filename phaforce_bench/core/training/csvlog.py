@@ -43,6 +43,14 @@ class CsvLog:
             writer.writerow(row)
 
 
+def last_elapsed(path):
+    """The elapsed_s of the last row of a log.csv that has one (the training loop carries it across a resume), or
+    None: the seconds its stage has trained over all its sessions."""
+    with open(path, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("elapsed_s")]
+    return float(rows[-1]["elapsed_s"]) if rows else None
+
+
 def _row_step(row):
     try:
         return int(row["step"])
