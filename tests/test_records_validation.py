@@ -165,3 +165,16 @@ def test_executor_v2_records_of_methods_without_a_residual_corrector_carry_over_
     assert main(["tables", str(tmp_path), "--out", str(tmp_path / "t")]) == 0
     write_summary(tmp_path, "eval_phaforce_wo_pb_charger", run={**RUN, "method": "phaforce_wo_pb"})
     refused(capsys, "tables", tmp_path, "cannot merge", "executor 'executor' is version")
+
+
+def test_the_machine_line_names_the_cpus_family_model_and_stepping_beside_its_name(tmp_path):
+    """A virtual machine may call CPUs of two generations both "AMD EPYC"; their trained weights differ, so a
+    record names the numbers that tell them apart (the first processor's block)."""
+    from phaforce_bench.lib.machine import cpu_model
+
+    block = "processor\t: {}\nvendor_id\t: AuthenticAMD\ncpu family\t: {}\nmodel\t\t: 2\nmodel name\t: AMD EPYC\nstepping\t: 1\n"
+    info = tmp_path / "cpuinfo"
+    info.write_text(block.format(0, 26) + "\n" + block.format(1, 25))
+    assert cpu_model(info) == "AMD EPYC (family 26, model 2, stepping 1)"
+    info.write_text("model name\t: Some CPU\n")
+    assert cpu_model(info) == "Some CPU"

@@ -222,3 +222,15 @@ def test_a_run_with_a_failed_job_reports_every_job_and_exits_non_zero(tmp_path, 
     assert text.startswith("phaforce-bench run: 3 jobs did not finish") and "collect usb: exit status 3" in text
     assert "eval dp on usb: not run: it needs 'train dp on usb', which failed" in text
     assert json.loads((tmp_path / "run.json").read_text())["sessions"][-1]["failed"]  # recorded too
+
+
+@pytest.mark.parametrize("name", ["quick", "cpu"])
+def test_the_committed_results_folder_is_one_this_code_continues(name):
+    """`phaforce-bench run --profile P` on a fresh clone writes the committed results/P (README): every record
+    there must be of this code's task and executor versions and of the profile, or the README's command is
+    refused before it starts (as results/quick was after executor version 3, until it was run again)."""
+    out = ROOT / "results" / name
+    if not (out / "run.json").exists():
+        pytest.skip(f"{out}: no committed run")
+    profile = resolve_profile(name)
+    check_results_folder(out, profile, plan_jobs(profile, out))

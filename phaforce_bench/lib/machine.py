@@ -5,16 +5,27 @@ import platform
 import sys
 
 
-def machine_description() -> str:
-    cpu = platform.processor() or platform.machine()
+def cpu_model(cpuinfo="/proc/cpuinfo") -> str:
+    """The CPU's model name with its family, model and stepping numbers: a virtual machine may name only the vendor
+    line ("AMD EPYC"), and CPUs of one name but another generation train other weights (README)."""
+    fields = {}
     try:
-        with open("/proc/cpuinfo") as f:
+        with open(cpuinfo) as f:
             for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
+                key, _, value = line.partition(":")
+                if not key.strip() and fields:
+                    break  # the first processor's block only
+                fields.setdefault(key.strip(), value.strip())
     except OSError:
         pass
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    numbers = [f"{label} {fields[key]}" for label, key in (("family", "cpu family"), ("model", "model"),
+                                                           ("stepping", "stepping")) if fields.get(key)]
+    return f"{name} ({', '.join(numbers)})" if numbers else name
+
+
+def machine_description() -> str:
+    cpu = cpu_model()
     mem = ""
     try:
         pages = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
