@@ -12,7 +12,7 @@ from phaforce_bench.app.options import COUNT, command_line
 
 
 def add_arguments(p):
-    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce, 13-27 min on "
+    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce, 9-27 min on "
                                                       "2 cores), cpu (the whole study in state mode, hours) or paper "
                                                       "(image observations, for a GPU)")
     p.add_argument("--tasks", nargs="+", help="only these tasks")
