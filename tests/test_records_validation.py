@@ -172,7 +172,8 @@ def test_the_machine_line_names_the_cpus_family_model_and_stepping_beside_its_na
     record names the numbers that tell them apart (the first processor's block)."""
     from phaforce_bench.lib.machine import cpu_model
 
-    block = "processor\t: {}\nvendor_id\t: AuthenticAMD\ncpu family\t: {}\nmodel\t\t: 2\nmodel name\t: AMD EPYC\nstepping\t: 1\n"
+    block = ("processor\t: {}\nvendor_id\t: AuthenticAMD\ncpu family\t: {}\nmodel\t\t: 2\nmodel name\t: AMD EPYC\n"
+             "stepping\t: 1\n")
     info = tmp_path / "cpuinfo"
     info.write_text(block.format(0, 26) + "\n" + block.format(1, 25))
     assert cpu_model(info) == "AMD EPYC (family 26, model 2, stepping 1)"

@@ -230,7 +230,6 @@ def test_the_committed_results_folder_is_one_this_code_continues(name):
     there must be of this code's task and executor versions and of the profile, or the README's command is
     refused before it starts (as results/quick was after executor version 3, until it was run again)."""
     out = ROOT / "results" / name
-    if not (out / "run.json").exists():
-        pytest.skip(f"{out}: no committed run")
+    assert (out / "run.json").exists(), f"{out}: the README's committed run is missing"
     profile = resolve_profile(name)
     check_results_folder(out, profile, plan_jobs(profile, out))
