@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from phaforce_bench.app.cli import main as cli
+from tests.conftest import hold_action
+from tests.conftest import run as run_env
 
 HORIZON = 30  # control steps per episode here (the tasks' own horizon is 720)
 SHORT = ["--env", f"horizon={HORIZON}"]
@@ -124,6 +126,24 @@ def test_grip_losses_are_releases_that_last():
     assert grip_losses(np.ones(5, bool), lasting=1) == []
 
 
+def test_edge_crossing_counts_the_band_outside_the_board_and_its_lowest_tcp():
+    from phaforce_bench.app.diag.wiping import EDGE_BAND, edge_crossing
+
+    half, pos = (0.14, 0.10), (0.05, -0.05, 0.81)
+    # A carry from 20.5 cm off the board's centre to it, 1 cm and 1 mm lower per step. Along the board's y axis the
+    # band is 10-15 cm (steps 6-10); along its x axis 14-19 cm (steps 2-6); a quarter turn of the board swaps them.
+    off = 0.205 - 0.01 * np.arange(21)
+    z = 0.90 - 0.001 * np.arange(21)
+    along_y = np.column_stack((np.full(21, pos[0]), pos[1] + off, z))
+    assert EDGE_BAND == 0.05
+    assert edge_crossing(along_y, pos, 0.0, half) == (5, pytest.approx(z[10]))
+    along_x = np.column_stack((pos[0] + off, np.full(21, pos[1]), z))
+    assert edge_crossing(along_x, pos, 0.0, half) == (5, pytest.approx(z[6]))
+    assert edge_crossing(along_x, pos, np.pi / 2, half) == (5, pytest.approx(z[10]))
+    steps, low = edge_crossing(along_y + (0.0, 1.0, 0.0), pos, 0.0, half)  # a metre away: never at the edge
+    assert steps == 0 and math.isnan(low)
+
+
 def test_command_flips_split_at_the_levels_midpoint():
     from phaforce_bench.app.diag.wiping import command_flips
 
@@ -132,6 +152,76 @@ def test_command_flips_split_at_the_levels_midpoint():
     assert command_flips([0.08, 0.079, 0.0, 0.001, 0.0, 0.08], levels) == [2, 5]
     assert command_flips([0.08, 0.041, 0.039, 0.041], levels) == [2, 3]
     assert command_flips([0.0] * 4, levels) == []
+
+
+def test_diverge_finds_no_difference_where_the_settings_are_the_same(wipe, tmp_path, capsys):
+    run, _ = wipe
+    out = diag(tmp_path, "diverge", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id", "--seeds", "1000",
+               "--against", "board_raise=0", *SHORT)
+    (row,) = out["rows"]
+    assert row["first_difference"] == -1 and row["differ"] == [] and row["a"] == row["b"]
+    assert row["a"]["length"] == HORIZON and out["against"] == {"board_raise": 0.0}
+    assert "never differ" in capsys.readouterr().out
+
+
+def test_diverge_names_an_against_key_the_task_lacks(wipe, capsys):
+    run, _ = wipe
+    assert cli(["diag", "diverge", "--checkpoint", str(run / "policy.pt"), "--task", "wipe-id",
+                "--against", "socket_offset=0.003"]) == 2
+    err = capsys.readouterr().err
+    assert "--against socket_offset=0.003" in err and "board_raise" in err
+
+
+def test_first_difference_is_the_first_step_any_signal_or_action_differs():
+    from types import SimpleNamespace
+
+    from phaforce_bench.app.diag.diverge import first_difference
+
+    T = 6
+    base = {"tcp_pose": np.zeros((T, 7)), "wrench": np.zeros((T, 6)), "gripper_width": np.zeros((T, 1))}
+
+    def episode(changes=()):
+        signals = {k: v.copy() for k, v in base.items()}
+        actions = np.zeros((T, 8))
+        for key, t, value in changes:
+            (actions if key == "action" else signals[key])[t] = value
+        return SimpleNamespace(signals=signals, actions=actions, length=T)
+
+    a = episode()
+    assert first_difference(a, episode(), 1e-6) == (-1, [])
+    assert first_difference(a, episode([("wrench", 4, 1.0), ("action", 3, 1.0)]), 1e-6) == (3, ["action"])
+    both = episode([("wrench", 2, 1.0), ("tcp_pose", 2, 1e-3)])
+    assert first_difference(a, both, 1e-6) == (2, ["tcp_pose", "wrench"])
+    assert first_difference(a, both, 1e-2) == (2, ["wrench"])  # under the tolerance: equal
+    shorter = SimpleNamespace(signals={k: v[:3] for k, v in base.items()}, actions=np.zeros((3, 8)), length=3)
+    assert first_difference(shorter, episode([("wrench", 4, 1.0)]), 1e-6) == (-1, [])  # the common length
+
+
+def test_contact_differences_keep_pairs_that_only_one_has_or_that_press_harder():
+    from phaforce_bench.app.diag.diverge import MIN_CONTACT_FORCE, contact_differences
+
+    a = {"pad|sponge": 10.0, "sponge|table": 2.0, "finger|board": 5.0}
+    b = {"pad|sponge": 10.2, "sponge|table": 9.0, "sponge|riser": 3.0}
+    assert MIN_CONTACT_FORCE == 0.5
+    assert contact_differences(a, b) == {"finger|board": (5.0, 0.0), "sponge|riser": (0.0, 3.0),
+                                         "sponge|table": (2.0, 9.0)}
+    assert contact_differences(a, a) == {}
+
+
+def test_contacts_name_the_pair_and_its_normal_force():
+    from phaforce_bench.app.diag.diverge import contacts
+    from phaforce_bench.core.registry import get_task
+
+    env = get_task("wipe-id").make_env("state")
+    try:
+        env.reset(seed=0)
+        run_env(env, hold_action(env, width=0.08), 12)  # half a second: the sponge settles on the table
+        found = contacts(env.sim.model._model, env.sim.data._data, min_force=0.0)
+        (pair,) = [k for k in found if "sponge" in k and "table" in k]  # the sponge rests on the table
+        assert found[pair] == pytest.approx(0.018 * 9.81, rel=0.3)  # its weight, 18 g
+        assert pair not in contacts(env.sim.model._model, env.sim.data._data)  # under MIN_CONTACT_FORCE
+    finally:
+        env.close()
 
 
 def test_trace_fast_one_row_per_board_height_and_seed(wipe, tmp_path):

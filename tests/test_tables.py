@@ -307,3 +307,58 @@ def test_the_change_table_holds_each_cell_before_and_after_with_the_change_and_t
         rows_ = list(csv.DictReader(f))
     assert [(r["method"], r["task"], float(r["change"])) for r in rows_] == [("dp", "charger", 10.0),
                                                                            ("phaforce", "charger", -30.0)]
+
+
+def test_fill_puts_each_marked_file_between_its_markers_and_leaves_the_rest(tmp_path):
+    from phaforce_bench.reporting.readme import fill_tables
+
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "a.md").write_text("| A |\n|---|\n| 1 |\n")
+    (tmp_path / "t" / "b.md").write_text("| B |\n|---|\n| 2 |\n")
+    text = ("# Results\n\nold A:\n<!-- table: t/a.md -->\n| A |\n|---|\n| 0 |\n<!-- /table -->\n\nprose\n"
+            "<!-- table: t/b.md -->\n<!-- /table -->\n| not marked |\n")
+    filled = fill_tables(text, tmp_path)
+    assert filled == ("# Results\n\nold A:\n<!-- table: t/a.md -->\n| A |\n|---|\n| 1 |\n<!-- /table -->\n\nprose\n"
+                      "<!-- table: t/b.md -->\n| B |\n|---|\n| 2 |\n<!-- /table -->\n| not marked |\n")
+    assert fill_tables(filled, tmp_path) == filled
+
+
+@pytest.mark.parametrize("text, error, words", [
+    ("x\n<!-- table: t/a.md -->\n| A |\n", ValueError, "line 2: <!-- table: t/a.md --> is never closed"),
+    ("x\n<!-- /table -->\n", ValueError, "line 2: <!-- /table --> without"),
+    ("<!-- table: t/a.md -->\n<!-- table: t/a.md -->\n<!-- /table -->\n", ValueError, "line 2: a table marker inside"),
+    ("\n<!-- table: t/gone.md -->\n<!-- /table -->\n", FileNotFoundError, "line 2: t/gone.md: no such table file"),
+])
+def test_fill_names_the_line_of_a_broken_marker_and_a_missing_file(tmp_path, text, error, words):
+    from phaforce_bench.reporting.readme import fill_tables
+
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "a.md").write_text("| A |\n")
+    with pytest.raises(error, match=words.replace("|", r"\|")) as e:
+        fill_tables(text, tmp_path, source="README.md")
+    assert "README.md" in str(e.value)
+
+
+def test_the_readme_shows_the_committed_tables():
+    """Every table the README marks as generated is the committed file's text: `phaforce-bench tables --fill
+    README.md` after a study's tables are rewritten, or this fails."""
+    from pathlib import Path
+
+    from phaforce_bench.reporting.readme import OPEN, fill_tables
+
+    readme = Path(__file__).resolve().parent.parent / "README.md"
+    text = readme.read_text()
+    assert sum(bool(OPEN.match(line)) for line in text.split("\n")) >= 10
+    assert fill_tables(text, readme.parent, "README.md") == text, "run: phaforce-bench tables --fill README.md"
+
+
+def test_tables_fill_from_the_command_line(tmp_path, capsys):
+    from phaforce_bench.app.cli import main as cli
+
+    (tmp_path / "a.md").write_text("| A |\n")
+    doc = tmp_path / "doc.md"
+    doc.write_text("<!-- table: a.md -->\n<!-- /table -->\n")
+    assert cli(["tables", "--fill", str(doc)]) in (0, None)
+    assert doc.read_text() == "<!-- table: a.md -->\n| A |\n<!-- /table -->\n"
+    assert cli(["tables"]) == 2
+    assert "--fill" in capsys.readouterr().err

@@ -26,6 +26,8 @@ DIAGNOSTICS = {
                              "and the headroom rule (>= 2x median, >= 1.3x longest)"),
     "teacher-gains": ("teacher_gains", "the demonstrations replayed with the task's teachers as Fast at scaled gains: "
                                        "how strong a correction this simulation's contact wants"),
+    "diverge": ("diverge", "one seed in two settings (--against KEY=VALUE): the first step where the rollouts "
+                           "differ, and the contacts there that set them apart"),
     "pb-isolation": ("pb_isolation", "PhaForce's phase belief in the Slow gates vs the Fast route, composed from "
                                      "PhaForce and w/o PB"),
 }

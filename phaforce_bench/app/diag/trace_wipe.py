@@ -2,7 +2,9 @@
 
 Prints, per seed, the steps at which the sponge is first held, first pressed on the board (F_n > 3 N), half and
 95 % of the cells are erased and the sponge is lifted after wiping (-1: never); the steps at which the sponge left the
-grip for at least 0.5 s, with the TCP's and the sponge's heights there; the steps at which the executed gripper command
+grip for at least 0.5 s, with the TCP's and the sponge's heights there; how long the TCP stays just outside the board's
+edge and how low it is there (diag.wiping.edge_crossing: a carry at the table's height stops against a raised board's
+side); the steps at which the executed gripper command
 flipped between closed and open (the expert flips once: it closes at the grasp and holds to the end); then, once a second
 (24 steps), the sponge's centre in the board frame (cm), F_n and the erased fraction. The expert's zig-zag runs three lanes at board
 x = -5, 0, +5 cm between y = +-4.5 cm and lifts at the end of the third (x = +5, y = +4.5).
@@ -17,11 +19,13 @@ holding the sponge back; one whose command stalls with it is the policy's.
         [--data data/wipe-id.hdf5]
 """
 
+import json
+
 import numpy as np
 
 from phaforce_bench.app.diag.probe import add_probe_arguments, check_file, probe_from_args, write_rows
-from phaforce_bench.app.diag.wiping import (Z, board_at_demo_height, board_frame, command_flips, first, grip_losses,
-                                            pressing, stroke_figures)
+from phaforce_bench.app.diag.wiping import (EDGE_BAND, Z, board_at_demo_height, board_frame, command_flips,
+                                            edge_crossing, first, grip_losses, pressing, stroke_figures)
 from phaforce_bench.lib.constants import CONTROL_FREQ, SUCCESS_HOLD_STEPS
 
 STROKE_KEYS = ("tcp_speed_cm_s", "command_speed_cm_s", "command_lead_cm", "command_depth_cm", "F_n", "stalled_share")
@@ -56,9 +60,11 @@ def wipe_row(seed, ep, gripper_levels):
     tcp_z, sponge_z = ep.signals["tcp_pose"][:, Z], ep.signals["object_state"][:, Z]  # the sponge's pose leads it
     losses = [{"t": t, "tcp_z": float(tcp_z[t]), "sponge_z": float(sponge_z[t])}
               for t in grip_losses(held, SUCCESS_HOLD_STEPS)]
+    edge_steps, edge_min_z = edge_crossing(tcp, g["board_pos"], g["board_yaw"], g["board_half_size"])
     return {"seed": seed, "success": bool(ep.success), "length": ep.length, "held_at": first(held),
             "pressed_at": pressed, "erased_50_at": first(erased >= 0.5), "erased_95_at": first(erased >= 0.95),
             "lifted_after_wiping_at": first(after), "grip_losses": losses,
+            "edge": {"steps": edge_steps, "min_tcp_z": edge_min_z, "board_top_z": float(g["board_pos"][Z])},
             "gripper_flips": command_flips(ep.actions[:, 7], gripper_levels),
             "strokes": stroke_figures(tcp, cmd, force, 1.0 / CONTROL_FREQ), "trace": trace}
 
@@ -69,11 +75,18 @@ def demo_strokes(path):
 
     from phaforce_bench.core.dataset import demo_keys
 
+    demos, edges = [], []
     with h5py.File(path, "r") as f:
-        demos = [stroke_figures(f[f"data/{k}/obs/tcp_pose"][:, :3], f[f"data/{k}/actions"][:, :3],
-                                f[f"data/{k}/evaluate/normal_force"][:], 1.0 / CONTROL_FREQ) for k in demo_keys(f)]
+        for k in demo_keys(f):
+            tcp, g = f[f"data/{k}/obs/tcp_pose"][:, :3], json.loads(f[f"data/{k}"].attrs["geometry"])
+            demos.append(stroke_figures(tcp, f[f"data/{k}/actions"][:, :3], f[f"data/{k}/evaluate/normal_force"][:],
+                                        1.0 / CONTROL_FREQ))
+            edges.append(edge_crossing(tcp, g["board_pos"], g["board_yaw"], g["board_half_size"]))
     pressed, median = _median_strokes(demos)
-    return {"demos": len(demos), "pressed": pressed, "median": median}
+    steps, low = np.array(edges, float).T
+    return {"demos": len(demos), "pressed": pressed, "median": median,
+            "edge": {"median_steps": float(np.median(steps)), "min_tcp_z": float(np.nanmin(low)),
+                     "median_min_tcp_z": float(np.nanmedian(low))}}
 
 
 def strokes_summary(rows):
@@ -105,6 +118,9 @@ def main(args):
         demos = demo_strokes(args.data)
         print(f"demonstrations ({demos['pressed']} of {demos['demos']} press), median strokes: "
               f"{strokes_line(demos['median'])}")
+        e = demos["edge"]
+        print(f"demonstrations at the board's edge: {e['median_steps']:.0f} steps (median), the TCP no lower than "
+              f"{e['min_tcp_z']:.3f} m (median of the lowest {e['median_min_tcp_z']:.3f})")
     wrap = None
     if args.board_at_demo_height:
         from phaforce_bench.core.executor import ShiftedPerception
@@ -123,6 +139,9 @@ def main(args):
         for loss in r["grip_losses"]:
             print(f"  the sponge left the grip at step {loss['t']}: TCP z {loss['tcp_z']:.3f}, sponge z "
                   f"{loss['sponge_z']:.3f}")
+        e = r["edge"]
+        print(f"  at the board's edge (within {100 * EDGE_BAND:.0f} cm outside it): {e['steps']} steps, the TCP no "
+              f"lower than {e['min_tcp_z']:.3f} m (the board's top: {e['board_top_z']:.3f} m)")
         print(f"  strokes (median over {r['strokes']['pressing_steps']} pressing steps): {strokes_line(r['strokes'])}")
         flips = r["gripper_flips"]
         print(f"  gripper command flips: {len(flips)}, at steps {flips[:20]}{' ...' if len(flips) > 20 else ''}")

@@ -1,5 +1,5 @@
 """What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame, the
-grip's losses, the gripper command's flips and the strokes' figures."""
+grip's losses, the gripper command's flips, the carry over the board's edge and the strokes' figures."""
 
 import numpy as np
 
@@ -40,6 +40,23 @@ def board_frame(points, board_pos, board_yaw):
     d = np.asarray(points)[:, :2] - np.asarray(board_pos)[:2]
     return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
 
+
+
+# The band just outside the board's footprint that a carry onto the board crosses: as wide as the fingers reach below
+# and beside the TCP, so that a TCP in it with its fingers below the board's top is where the board's side stops them.
+EDGE_BAND = 0.05  # m
+
+
+def edge_crossing(tcp_pos, board_pos, board_yaw, board_half_size):
+    """How the TCP meets the board's edge: (the steps it spends in the EDGE_BAND outside the board's footprint, the
+    lowest TCP height there (m; NaN if it never enters the band)). The demonstrations cross it on their way up and
+    over in a few dozen steps, high; a carry at the table's height into a raised board stays there, low, for the rest
+    of the episode (its fingers against the board's side)."""
+    tcp = np.asarray(tcp_pos, float)
+    xy = np.abs(board_frame(tcp, board_pos, board_yaw))
+    half = np.asarray(board_half_size, float)[:2]
+    band = np.all(xy <= half + EDGE_BAND, axis=1) & ~np.all(xy <= half, axis=1)
+    return int(band.sum()), (float(tcp[band, Z].min()) if band.any() else float("nan"))
 
 # A stroke's speed is read over a quarter second (6 control steps at f_c = 24 Hz): a diffusion chunk's per-step
 # jitter would otherwise read as motion.
