@@ -361,30 +361,31 @@ class TaskSpec:
             raise ValueError(self._undeclared([name], declared))
         return declared[name]
 
-    def _undeclared(self, names, declared):
+    def _undeclared(self, names, declared, option="--env"):
         cls = self.env_name
         quoted = ", ".join(map(repr, names))
         if not declared:
             return (f"task {self.name!r} (environment {cls}) has no parameter {quoted}: its environment declares "
-                    f"none, so it takes no --env keys (declare PARAMETERS on {cls} to vary them)")
+                    f"none, so it takes no {option} keys (declare PARAMETERS on {cls} to vary them)")
         takes = "; ".join(f"{n}: {p.describe()}" for n, p in sorted(declared.items()))
         return f"task {self.name!r} (environment {cls}) has no parameter {quoted}; it takes: {takes}"
 
-    def check_env_overrides(self, overrides):
+    def check_env_overrides(self, overrides, option="--env"):
         """`overrides` ({name: value}, e.g. from --env) checked against the declared parameters, before any work:
-        the dict of typed values (EnvParameter.parse), or a ValueError that names --env, the key, the value and
-        what was expected (for an undeclared key: every parameter the task takes, with its range)."""
+        the dict of typed values (EnvParameter.parse), or a ValueError that names `option` (the command-line option
+        they came from), the key, the value and what was expected (for an undeclared key: every parameter the task
+        takes, with its range)."""
         declared = declared_parameters(self.env_class)
         unknown = [k for k in overrides if k not in declared]
         if unknown:
             given = " ".join(f"{k}={overrides[k]!r}" for k in unknown)
-            raise ValueError(f"--env {given}: {self._undeclared(unknown, declared)}")
+            raise ValueError(f"{option} {given}: {self._undeclared(unknown, declared, option)}")
         typed = {}
         for key, value in overrides.items():
             try:
                 typed[key] = declared[key].parse(value)
             except ValueError as e:
-                raise ValueError(f"--env {e}") from None
+                raise ValueError(f"{option} {e}") from None
         return typed
 
     def make_env(self, obs_mode="state", **overrides):

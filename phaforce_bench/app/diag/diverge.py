@@ -103,10 +103,7 @@ def _end(ep, spec, seed):
 def main(args):
     from phaforce_bench.core.registry import get_task
 
-    try:  # before the checkpoint loads
-        against = get_task(args.task).check_env_overrides(dict(args.against))
-    except ValueError as e:
-        raise ValueError(str(e).replace("--env", "--against", 1)) from None
+    against = get_task(args.task).check_env_overrides(dict(args.against), "--against")  # before the checkpoint loads
     log = _ContactLog()
     probe = probe_from_args(args, wrap_actor=log)
     rows = []

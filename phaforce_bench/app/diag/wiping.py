@@ -41,7 +41,6 @@ def board_frame(points, board_pos, board_yaw):
     return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
 
 
-
 # The band just outside the board's footprint that a carry onto the board crosses: as wide as the fingers reach below
 # and beside the TCP, so that a TCP in it with its fingers below the board's top is where the board's side stops them.
 EDGE_BAND = 0.05  # m
@@ -57,6 +56,7 @@ def edge_crossing(tcp_pos, board_pos, board_yaw, board_half_size):
     half = np.asarray(board_half_size, float)[:2]
     band = np.all(xy <= half + EDGE_BAND, axis=1) & ~np.all(xy <= half, axis=1)
     return int(band.sum()), (float(tcp[band, Z].min()) if band.any() else float("nan"))
+
 
 # A stroke's speed is read over a quarter second (6 control steps at f_c = 24 Hz): a diffusion chunk's per-step
 # jitter would otherwise read as motion.
