@@ -18,14 +18,12 @@ def probe(checkpoint, data, raise_m, demos=8, frames=60, samples=4):
     import numpy as np
     import torch
 
-    from phaforce_bench.core.data import SequenceDataset, shift_heights
+    from phaforce_bench.app.diag.probe import demo_frames
+    from phaforce_bench.core.data import shift_heights
     from phaforce_bench.core.policy import load_policy
 
     policy, _ = load_policy(checkpoint)
-    c = policy.config
-    ds = SequenceDataset(data, task=policy.task.demo_task, obs_mode=c.obs_mode, cameras=c.cameras,
-                         n_obs_steps=c.n_obs_steps, horizon=c.horizon, wrench_window=c.wrench_window,
-                         demos=[f"demo_{i}" for i in range(demos)], fields=("labels",), gripper_obs=c.gripper_obs)
+    ds = demo_frames(policy, data, [f"demo_{i}" for i in range(demos)], fields=("labels",))
     wiping = policy.task.phase_names.index("wiping")
     candidates = [i for i in range(len(ds)) if int(ds[i]["phase"].reshape(-1)[-1]) == wiping]
     chosen = sorted(np.random.default_rng(0).choice(candidates, size=min(frames, len(candidates)), replace=False))

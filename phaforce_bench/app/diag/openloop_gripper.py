@@ -10,7 +10,7 @@ approach frames fails before any closed-loop feedback is involved. No environmen
 
 import numpy as np
 
-from phaforce_bench.app.diag.probe import add_out_argument, check_file, check_out, write_rows
+from phaforce_bench.app.diag.probe import add_out_argument, check_file, check_out, demo_frames, write_rows
 from phaforce_bench.app.options import COUNT, NON_NEGATIVE
 
 
@@ -29,7 +29,6 @@ def add_arguments(p):
 def main(args):
     import torch
 
-    from phaforce_bench.core.data import SequenceDataset
     from phaforce_bench.core.policy import load_policy
 
     check_file(args.data, "--data")
@@ -37,10 +36,7 @@ def main(args):
     policy, _ = load_policy(args.checkpoint)
     if args.inference_steps:
         policy.head.inference_steps = args.inference_steps
-    c = policy.config
-    ds = SequenceDataset(args.data, task=policy.task.demo_task, obs_mode=c.obs_mode, cameras=c.cameras,
-                         n_obs_steps=c.n_obs_steps, horizon=c.horizon, demos=args.demos, fields=(),
-                         gripper_obs=c.gripper_obs)
+    ds = demo_frames(policy, args.data, args.demos)
     rows = []
     for demo_pos, demo in enumerate(ds.demos):
         idx = np.flatnonzero(ds.index[:, 0] == demo_pos)

@@ -109,6 +109,17 @@ def check_file(path, option):
         raise FileNotFoundError(f"{option} {path}: no such file")
 
 
+def demo_frames(policy, data, demos=None, fields=()):
+    """The demonstrations in `data` as `policy` sees them (core.data.SequenceDataset with its observation frames,
+    chunk horizon, wrench window and gripper observation): what a diagnostic plans from without an environment."""
+    from phaforce_bench.core.data import SequenceDataset
+
+    c = policy.config
+    return SequenceDataset(data, task=policy.task.demo_task, obs_mode=c.obs_mode, cameras=c.cameras,
+                           n_obs_steps=c.n_obs_steps, horizon=c.horizon, wrench_window=c.wrench_window, demos=demos,
+                           fields=fields, gripper_obs=c.gripper_obs)
+
+
 def _plain(value):
     """JSON-ready: numpy scalars and arrays as Python numbers and lists, NaN as null."""
     if isinstance(value, dict):
