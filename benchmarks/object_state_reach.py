@@ -15,7 +15,6 @@ usage: python benchmarks/object_state_reach.py DATA CHECKPOINT [CHECKPOINT ...]
 import sys
 
 SPONGE_XY = (0, 1)  # the sponge's x-y in the wiping tasks' object_state (robosuite_tasks/wiping/env.py)
-CLOSED = 0.03  # m: a width command below this is a close (diag.closes)
 
 
 def reach(checkpoint, data, shift=0.02, demos=8, frames=40, samples=4):
@@ -23,6 +22,7 @@ def reach(checkpoint, data, shift=0.02, demos=8, frames=40, samples=4):
     import numpy as np
     import torch
 
+    from phaforce_bench.app.diag.closes import CLOSED_BELOW as CLOSED
     from phaforce_bench.app.diag.probe import demo_frames
     from phaforce_bench.core.policy import load_policy
 

@@ -23,7 +23,8 @@ def swap(checkpoint, data, task="wipe-id", seed=1000, demo="demo_0", plans=5, fi
     from phaforce_bench.app.diag.probe import Probe, demo_frames
     from phaforce_bench.lib.constants import CONTROL_FREQ, PLAN_FREQ
 
-    probe = Probe(checkpoint, task)
+    interval = CONTROL_FREQ // PLAN_FREQ  # control steps per plan, f_c / f_s
+    probe = Probe(checkpoint, task, {"horizon": interval * (first + plans)})
     policy = probe.policy
     captured, plan = [], policy.plan
 
@@ -33,8 +34,6 @@ def swap(checkpoint, data, task="wipe-id", seed=1000, demo="demo_0", plans=5, fi
         return chunk
 
     policy.plan = keep
-    interval = CONTROL_FREQ // PLAN_FREQ  # control steps per plan, f_c / f_s
-    probe.env_overrides = {**probe.env_overrides, "horizon": interval * (first + plans)}
     probe.episode(seed)
     policy.plan = plan
     ds = demo_frames(policy, data, [demo])
