@@ -506,3 +506,37 @@ def test_the_report_copies_the_configs_of_finished_trainings_only(tmp_path):
     copy_configs(tmp_path)
     assert sorted(p.name for p in (tmp_path / "configs").iterdir()) == ["dp_usb.json"]
     assert (tmp_path / "configs" / "dp_usb.json").read_text() == '{"run": "dp_usb"}'
+
+
+def test_a_trainings_evaluations_and_sweeps_run_before_the_next_training(tmp_path):
+    """The runner evaluates a policy as soon as it is trained (evaluations_first), so a study stopped part way
+    holds whole cells: their records stand on a machine without the checkpoints (--keep-evaluations)."""
+    from phaforce_bench.app.runner.plan import evaluations_first, parse_sweep, sweep_jobs
+
+    profile = resolve_profile("cpu", tasks=["wipe-id", "wipe-ood"], methods=["dp", "phaforce", "phaforce_wo_fast"])
+    planned = plan_jobs(profile, tmp_path) + sweep_jobs(profile, tmp_path, *parse_sweep("board_raise=0,0.01,0.02"))
+    jobs = evaluations_first(planned)
+    assert sorted(j.name for j in jobs) == sorted(j.name for j in planned)
+    position = {j.name: i for i, j in enumerate(jobs)}
+    assert all(position[n] < position[j.name] for j in jobs for n in j.needs)  # still in dependency order
+    trains = [position[j.name] for j in jobs if j.kind == "train"]
+    for j in jobs:  # everything that waits on a policy comes before the next training starts
+        if j.kind not in ("train", "collect"):
+            ready = max(position[n] for n in j.needs)
+            assert all(position[j.name] < t for t in trains if t > ready), j.name
+    assert [j.kind for j in jobs[:3]] == ["collect", "train", "eval"]
+    # one slot, the plan order train t1, train t2, eval e1, eval e2: the evaluation of t1 runs before t2 trains
+    raw = [Job("train", "t1", ["t1"], done=tmp_path / "t1.done"), Job("train", "t2", ["t2"], done=tmp_path / "t2.done"),
+           Job("eval", "e1", ["e1"], done=tmp_path / "e1.done", needs=("t1",)),
+           Job("eval", "e2", ["e2"], done=tmp_path / "e2.done", needs=("t2",))]
+    started = []
+
+    def launch(job, logfile):
+        started.append(job.name)
+        return subprocess.Popen([sys.executable, "-c", "pass"])
+
+    run_jobs(evaluations_first(raw), tmp_path, workers=1, launch=launch, log=lambda *a: None)
+    assert started == ["t1", "e1", "t2", "e2"]
+    with pytest.raises(ValueError, match="cycle"):
+        evaluations_first([Job("eval", "x", ["x"], done=tmp_path / "x", needs=("y",)),
+                           Job("eval", "y", ["y"], done=tmp_path / "y", needs=("x",))])

@@ -114,7 +114,7 @@ def test_a_profiles_overrides_for_one_task_reach_every_methods_training_on_it_an
     check_results_folder(tmp_path, profile, [job])
 
 
-def test_the_cpu_profile_trains_wiping_twice_as_long_for_every_method():
+def test_the_cpu_profile_trains_wiping_twice_as_long_with_the_grasp_window_for_every_method():
     from phaforce_bench.app.train import resolved_config
     from phaforce_bench.core.registry import method_class, method_names
 
@@ -122,8 +122,10 @@ def test_the_cpu_profile_trains_wiping_twice_as_long_for_every_method():
         wiping, charger = resolved_config(method, "cpu", task="wipe-ood"), resolved_config(method, "cpu", task="charger")
         assert (wiping.train_steps, charger.train_steps) == (12000, 6000), method
         assert 6000 in wiping.keep_checkpoints
-        # nothing else differs: the wiping recipe is the budget alone, and for PhaForce's CAP the height jitter
+        assert (wiping.gripper_obs, charger.gripper_obs) == ("grasp_window", "none"), method
+        # nothing else differs: the wiping recipe is the budget and the gripper's bit, and for PhaForce's CAP the
+        # height jitter
         phaforce = method_class(method).config_class.__name__.startswith("PhaForce")
         assert {k for k, v in wiping.to_dict().items() if charger.to_dict()[k] != v} == (
-            {"train_steps", "keep_checkpoints"} | ({"cap_height_jitter"} if phaforce else set())), method
+            {"train_steps", "keep_checkpoints", "gripper_obs"} | ({"cap_height_jitter"} if phaforce else set())), method
         assert not phaforce or wiping.cap_height_jitter == 0.04

@@ -47,8 +47,8 @@ def add_arguments(p):
 
 
 def main(args):
-    from phaforce_bench.app.runner.plan import (evaluations, parse_sweep, plan_jobs, resolve_profile, sweep_aliases,
-                                                sweep_jobs, video_jobs)
+    from phaforce_bench.app.runner.plan import (evaluations, evaluations_first, parse_sweep, plan_jobs,
+                                                resolve_profile, sweep_aliases, sweep_jobs, video_jobs)
     from phaforce_bench.app.runner.folder import check_results_folder, hold_folder
     from phaforce_bench.app.runner.report import record_sweep_aliases, recorded_durations
     from phaforce_bench.app.runner.scheduler import plan_text
@@ -69,6 +69,7 @@ def main(args):
         aliases.append((param, sweep_aliases(profile, param, values)))  # points the run evaluates anyway
     if args.video:
         jobs += video_jobs(profile, out)
+    jobs = evaluations_first(jobs)
     pairs = evaluations(profile)
     if not pairs:  # e.g. --methods phaforce_wo_fast --tasks drawer: the variant is evaluated on other tasks only
         raise ValueError(f"run --profile {profile.name}: the plan has no evaluation (methods {list(profile.methods)}, "

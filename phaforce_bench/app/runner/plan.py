@@ -177,6 +177,39 @@ def plan_jobs(profile, out):
     return [j for j in jobs if j.kind == "collect"] + [j for j in jobs if j.kind != "collect"]
 
 
+# Which of several ready jobs comes first in evaluations_first: collections (each takes every slot), then what
+# waits on a finished training (its evaluations, plots, derivations), then the next training.
+_RANK = {"collect": 0, "train": 2}
+
+
+def evaluations_first(jobs):
+    """`jobs` (in dependency order) reordered so that every job comes as soon as its needs allow, a training's
+    evaluations before the next training: the scheduler starts the first ready job of the list, so a policy is
+    evaluated (its sweeps included) as soon as it is trained, and a study stopped part way keeps whole cells, whose
+    records a machine without the checkpoints continues from (run --keep-evaluations) instead of training again."""
+    import heapq
+
+    index = {job.name: i for i, job in enumerate(jobs)}
+    waiting = {job.name: len(job.needs) for job in jobs}
+    after = {job.name: [] for job in jobs}
+    for job in jobs:
+        for need in job.needs:
+            after[need].append(job)
+    ready = [(_RANK.get(job.kind, 1), index[job.name], job) for job in jobs if not job.needs]
+    heapq.heapify(ready)
+    ordered = []
+    while ready:
+        job = heapq.heappop(ready)[2]
+        ordered.append(job)
+        for other in after[job.name]:
+            waiting[other.name] -= 1
+            if not waiting[other.name]:
+                heapq.heappush(ready, (_RANK.get(other.kind, 1), index[other.name], other))
+    if len(ordered) != len(jobs):
+        raise ValueError(f"the plan's needs form a cycle among {sorted(n for n, w in waiting.items() if w)}")
+    return ordered
+
+
 def _suffix(k):
     """Training seed k's suffix in file and folder names: none for seed 0 (a one-seed study's names), _seed<k>."""
     return f"_seed{k}" if k else ""

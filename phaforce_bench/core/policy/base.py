@@ -132,9 +132,12 @@ PROFILES = {
 # Wipe-OOD's policy is Wipe-ID's): shared fields only, the same for every method, so the comparison stays fair.
 # cpu, wiping: twice the planner's budget. DP on the study's own data and seeds (one training seed, AMD EPYC): Wipe-ID
 # 16/20 at 12000 steps against 7/20 at the same run's 6000-step checkpoint (BENCHMARKS.md, "The wiping study"); that
-# checkpoint is kept for the learning curve.
+# checkpoint is kept for the learning curve. And the gripper seen as the grasp window's bit (on only while the fingers
+# hold a sponge-sized object): with the width hidden DP stalls at the grasp and PhaForce hops (closes, lifts, opens);
+# with the bit, Wipe-ID 47 -> 56 of 60 over DP seeds 0, 1 and PhaForce seed 1, paired (BENCHMARKS.md, "The grasp
+# window's bit at two DP seeds and one PhaForce seed").
 TASK_PROFILES = {
-    "cpu": {"wipe-id": {"train_steps": 12000, "keep_checkpoints": (1500, 3000, 6000)}},
+    "cpu": {"wipe-id": {"train_steps": 12000, "keep_checkpoints": (1500, 3000, 6000), "gripper_obs": "grasp_window"}},
 }
 
 
