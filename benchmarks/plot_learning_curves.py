@@ -2,10 +2,11 @@
 """Learning curves: success rate (20 trials, Wilson 95 % interval) and validation loss against training steps.
 
 usage: python benchmarks/plot_learning_curves.py [--method dp] [--runs runs] [--out docs/learning_curves.png]
-Reads the evaluation summaries `benchmarks/cpu_runs.sh` writes (CURVES=1): results/learning/
-curve_<method>_<task>_step<N>.summary.json for the kept checkpoints and results/eval_<method>_<task>.summary.json
-for the final one, and the validation losses of runs/<method>_<demo task>/log.csv. Writes the figure and
-results/learning/curves_<method>.json (the plotted numbers, so the figure can be checked without the runs).
+Reads the evaluation summaries `benchmarks/cpu_runs.sh` writes (CURVES=1): <curves>/
+curve_<method>_<task>_step<N>.summary.json for the kept checkpoints (--curves, default results/archive/learning) and
+<evals>/eval_<method>_<task>.summary.json for the final one (--evals, default results/archive/protocol_v2/per_method),
+and the validation losses of runs/<method>_<demo task>/log.csv. Writes the figure and <curves>/curves_<method>.json
+(the plotted numbers, so the figure can be checked without the runs).
 """
 import argparse
 import csv
@@ -33,13 +34,13 @@ def val_losses(log_csv):
     return out
 
 
-def curve(method, task, runs, results):
+def curve(method, task, runs, curves, evals):
     """[(step, successes, trials, wilson95, val_loss)] for one method and task, sorted by step."""
     points = {}
-    for path in sorted((results / "learning").glob(f"curve_{method}_{task}_step*.summary.json")):
+    for path in sorted(curves.glob(f"curve_{method}_{task}_step*.summary.json")):
         step = int(re.search(r"_step(\d+)\.summary\.json$", path.name).group(1))
         points[step] = json.loads(path.read_text())
-    final = results / f"eval_{method}_{task}.summary.json"
+    final = evals / f"eval_{method}_{task}.summary.json"
     run = runs / f"{method}_{get_task(task).demo_task}"
     if final.exists() and (run / "config.json").exists():
         points[json.loads((run / "config.json").read_text())["train_steps"]] = json.loads(final.read_text())
@@ -57,10 +58,10 @@ def _rows(points, losses):
     return rows
 
 
-def width_seen_curve(task, results):
-    """Part 1's learning curve of the width-seen DP (results/learning/eval_dp_<task>_step<N>.summary.json)."""
+def width_seen_curve(task, curves):
+    """Part 1's learning curve of the width-seen DP (<curves>/eval_dp_<task>_step<N>.summary.json)."""
     points = {}
-    for path in sorted((results / "learning").glob(f"eval_dp_{task}_step*.summary.json")):
+    for path in sorted(curves.glob(f"eval_dp_{task}_step*.summary.json")):
         points[int(re.search(r"_step(\d+)\.summary\.json$", path.name).group(1))] = json.loads(path.read_text())
     return _rows(points, {})
 
@@ -70,17 +71,18 @@ def main():
     ap.add_argument("--method", default="dp")
     ap.add_argument("--tasks", nargs="*", default=["charger", "usb", "drawer", "wipe-id", "wipe-ood"])
     ap.add_argument("--runs", default="runs")
-    ap.add_argument("--results", default="results")
+    ap.add_argument("--curves", default="results/archive/learning")
+    ap.add_argument("--evals", default="results/archive/protocol_v2/per_method")
     ap.add_argument("--out", default="docs/learning_curves.png")
     args = ap.parse_args()
-    runs, results = Path(args.runs), Path(args.results)
+    runs, curves_dir, evals = Path(args.runs), Path(args.curves), Path(args.evals)
     curves, series = {}, {}
     for t in args.tasks:
-        rows, losses = curve(args.method, t, runs, results)
+        rows, losses = curve(args.method, t, runs, curves_dir, evals)
         if rows:
             curves[t], series[t] = rows, losses
     if not curves:
-        raise SystemExit(f"no evaluation summaries of {args.method!r} under {results}: run benchmarks/cpu_runs.sh "
+        raise SystemExit(f"no evaluation summaries of {args.method!r} under {curves_dir}: run benchmarks/cpu_runs.sh "
                          f"with CURVES=1 first")
     fig, (ax_sr, ax_loss) = plt.subplots(1, 2, figsize=(10, 3.8))
     def plot_sr(rows, **kw):
@@ -92,7 +94,7 @@ def main():
     compare = {}
     for task, rows in curves.items():
         line = plot_sr(rows, label=task)
-        seen = width_seen_curve(task, results) if args.method == "dp" else []  # part 1: the planner saw the width
+        seen = width_seen_curve(task, curves_dir) if args.method == "dp" else []  # part 1: the planner saw the width
         if seen:
             compare[task] = seen
             plot_sr(compare[task], color=line[0].get_color(), linestyle="--", marker="x", alpha=0.6,
@@ -111,8 +113,8 @@ def main():
     save_figure(fig, out, dpi=110)  # write, then rename: a killed run leaves the old figure
     record = {"success": curves, "val_loss": {t: sorted(v.items()) for t, v in series.items()},
               "width_seen_part1": compare}
-    atomic_write_text(results / "learning" / f"curves_{args.method}.json", json.dumps(record, indent=2) + "\n")
-    print(f"wrote {out} and {results / 'learning' / f'curves_{args.method}.json'}")
+    atomic_write_text(curves_dir / f"curves_{args.method}.json", json.dumps(record, indent=2) + "\n")
+    print(f"wrote {out} and {curves_dir / f'curves_{args.method}.json'}")
 
 
 if __name__ == "__main__":

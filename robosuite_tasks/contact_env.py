@@ -146,6 +146,9 @@ class ContactRichEnv(ManipulationEnv):
     robosuite's plumbing (obs_mode, cameras, renderers, seed, ...) is set by the commands, not declared.
     """
 
+    # Public camera name -> MJCF camera name, for a caller that renders a camera itself (`phaforce-bench perf`).
+    CAMERA_MJCF_NAMES = CAMERA_MJCF_NAMES
+
     PARAMETERS = (
         EnvParameter("horizon", int, low=1, unit="control steps", doc="episode length"),
         EnvParameter("perception_noise", float, low=0.0, size=2, unit="position m, angle rad",

@@ -15,9 +15,9 @@ The damping is critical per TCP axis, D_i = 2 zeta sqrt(K_i Lambda_ii) with Lamb
 the operational-space inertia (in the TCP frame), and N^T = I - J^T pinv(J)^T the null-space projector;
 both are refreshed once per control period.
 
-Speed (issue 24): the law runs 480 times per simulated second, so its per-substep and per-period parts
+Speed: the law runs 480 times per simulated second, so its per-substep and per-period parts
 are numba-compiled functions (`_impedance_law`, `_interpolated_commands`, ...) on views into MjData.
-They compile on first use (~10 s once on a 2-core machine) into __pycache__, and load from there after.
+They compile once, on first use, into __pycache__, and load from there after.
 """
 
 from dataclasses import dataclass, field

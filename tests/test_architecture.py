@@ -8,11 +8,13 @@ that the folders show.
     library       phaforce_bench.lib        spec, geometry, constants, io, checks, stats, version
 
 A layer imports its own and the layers below it; tasks and methods do not import each other, and reporting imports
-no plug-in (it reads records, and finds methods through the registry). Every import counts, also those inside
-functions: a lazy import is still a dependency.
+no plug-in (it reads records, and finds methods through the registry). The application imports no task, and nothing
+in phaforce_bench imports robosuite_tasks or baselines: they are plug-ins, found through the registry. Every import
+counts, also those inside functions: a lazy import is still a dependency.
 """
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -127,8 +129,56 @@ ALLOWED = {
     "tasks": {"library", "core", "tasks"},
     "methods": {"library", "core", "methods"},
     "reporting": {"library", "core", "reporting"},
-    "application": {"library", "core", "tasks", "methods", "reporting", "application"},
+    "application": {"library", "core", "methods", "reporting", "application"},
 }
+# The plug-in packages phaforce_bench builds on: it finds their tasks and methods through the registry (entry points,
+# "module:attr" references), as it finds an outside researcher's, and never imports them, lazily or by name.
+PLUG_IN_PACKAGES = ("robosuite_tasks", "baselines")
+
+
+def _named_plug_in_imports(path):
+    """Imports by name that the import graph does not see: importlib.import_module / __import__ of a string constant
+    naming a plug-in package, and "module:attr" references to one (what lib.refs.resolve imports)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if not (isinstance(node, ast.Constant) and isinstance(node.value, str)):
+            continue
+        target = node.value.partition(":")[0] if ":" in node.value else node.value
+        if re.fullmatch(r"[A-Za-z_][\w.]*", target) and target.split(".")[0] in PLUG_IN_PACKAGES and (
+                ":" in node.value or "." in target or target in PLUG_IN_PACKAGES):
+            found.append(node.value)
+    return found
+
+
+def _plug_in_imports(graph, modules):
+    """'<module> imports <target>' for each import of a plug-in package by a phaforce_bench module."""
+    wrong = [f"{m} imports {t}" for m, targets in graph.items() if m.split(".")[0] == "phaforce_bench"
+             for t in targets if t.split(".")[0] in PLUG_IN_PACKAGES]
+    wrong += [f"{m} imports {s!r} by name" for m, path in modules.items() if m.split(".")[0] == "phaforce_bench"
+              and m != "phaforce_bench.core.registry" for s in _named_plug_in_imports(path)]
+    return sorted(wrong)
+
+
+def test_phaforce_bench_imports_no_plug_in_package():
+    """The application, the reporting and the library reach the project's tasks (robosuite_tasks) and baselines only
+    through the registry, so the package they build on does not import them back."""
+    modules = _modules()
+    assert _plug_in_imports(_graph(), modules) == []
+
+
+def test_the_plug_in_check_catches_a_lazy_and_a_named_import(tmp_path):
+    lazy = tmp_path / "lazy.py"
+    lazy.write_text("def f():\n    from robosuite_tasks.wiping.metrics import PRESSED_FORCE\n")
+    named = tmp_path / "named.py"
+    named.write_text("import importlib\nimportlib.import_module('baselines.rdp')\nREF = 'robosuite_tasks.x:Y'\n"
+                     "DOC = 'mentions robosuite_tasks in prose: not an import'\n")
+    modules = {"phaforce_bench.app.lazy": lazy, "phaforce_bench.app.named": named}
+    known = {**modules, "robosuite_tasks.wiping.metrics": lazy}
+    graph = {m: _imports(m, p, known) for m, p in modules.items()}
+    assert _plug_in_imports(graph, modules) == [
+        "phaforce_bench.app.lazy imports robosuite_tasks.wiping.metrics",
+        "phaforce_bench.app.named imports 'baselines.rdp' by name",
+        "phaforce_bench.app.named imports 'robosuite_tasks.x:Y' by name"]
 
 
 def test_every_module_is_in_a_layer_package():

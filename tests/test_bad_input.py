@@ -12,7 +12,7 @@ from phaforce_bench.app.cli import main
 from phaforce_bench.app.evaluate import evaluate
 from phaforce_bench.core.policy import apply_profile, save_policy
 from phaforce_bench.core.registry import get_task
-from tests import reach_task, tiny_task  # noqa: F401  (register table-reach and table-press)
+from tests import reach_task  # noqa: F401  (registers table-reach)
 
 SHAPES = {"wrench_hist": (36, 6), "proprio": (9,), "object_state": (3,)}  # s_t without the width (the default)
 

@@ -12,7 +12,8 @@ from phaforce_bench.app.collect import collect
 from phaforce_bench.core.dataset import DatasetError, load_demo, read_metadata, validate_dataset, wrench_history
 from phaforce_bench.core.rollout import rollout_expert
 from phaforce_bench.core.registry import get_task, register_task
-from tests import tiny_task  # noqa: F401  (registers "table-press")
+from phaforce_tiny_task.expert import TablePressExpert
+from tests import reach_task  # noqa: F401  (registers table-reach at run time)
 
 TASK = "table-press"
 
@@ -97,8 +98,9 @@ def test_a_killed_run_leaves_a_readable_file_of_whole_episodes_and_resumes(tmp_p
 
 
 def test_spawned_workers_produce_the_same_episodes(tmp_path):
-    run_collect(tmp_path / "a.hdf5", 2, workers=2, imports=["tests.tiny_task"])  # a run-time registration
-    run_collect(tmp_path / "b.hdf5", 2, workers=1)
+    # table-reach is registered at run time (tests/reach_task.py): spawned workers find it by importing its module.
+    collect("table-reach", 2, tmp_path / "a.hdf5", workers=2, imports=["tests.reach_task"], log=quiet, progress=False)
+    collect("table-reach", 2, tmp_path / "b.hdf5", workers=1, log=quiet, progress=False)
     with h5py.File(tmp_path / "a.hdf5") as a, h5py.File(tmp_path / "b.hdf5") as b:
         for k in ("demo_0", "demo_1"):
             np.testing.assert_array_equal(a[f"data/{k}/actions"][()], b[f"data/{k}/actions"][()])
@@ -106,7 +108,7 @@ def test_spawned_workers_produce_the_same_episodes(tmp_path):
 
 def test_a_simulation_instability_is_a_recorded_failure_not_a_crash(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning log (MUJOCO_LOG.TXT) to the cwd
-    class UnstableExpert(tiny_task.TablePressExpert):
+    class UnstableExpert(TablePressExpert):
         def _act(self, obs):
             if self.t == 5:
                 self.env.sim.data.qvel[:] = np.nan  # the state blows up mid-episode

@@ -12,7 +12,6 @@ from phaforce_bench.core.dataset import DatasetError, write_episode
 from phaforce_bench.lib.geometry import action10_to_action8, quat_normalize, quat_to_mat, quat_to_rot6d
 from phaforce_bench.core.rollout import rollout
 from phaforce_bench.core.registry import get_task
-from tests import tiny_task  # noqa: F401  (registers table-press)
 
 TASK = "table-press"
 CAMS = ("wrist", "left", "right")

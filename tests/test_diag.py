@@ -403,7 +403,8 @@ def test_pb_isolation_table_reads_the_records_and_marks_missing_ones(tmp_path, c
     results = tmp_path / "results"
     (results / "diagnostics").mkdir(parents=True)
     (results / "eval_phaforce_usb.summary.json").write_text(json.dumps({"results": {"successes": 10, "trials": 20}}))
-    assert cli(["diag", "pb-isolation", "--table", "usb", "--results", str(results)]) == 0
+    assert cli(["diag", "pb-isolation", "--table", "usb", "--results", str(results),
+                "--records", str(results / "diagnostics")]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[2] == "| learned | learned (PhaForce) | 10/20 |"
     assert lines[3] == "| learned | uniform | - |"
@@ -413,8 +414,6 @@ def test_pb_isolation_table_reads_the_records_and_marks_missing_ones(tmp_path, c
 def test_teacher_gains_replays_the_demonstrations_with_the_teachers_scaled_and_zero_gain_is_refused(tmp_path, capsys):
     """On table-press (press at 10 N; the teacher tracks F_z* = -10 N): the scaled replays are scored like the
     validity check's, one row per factor, and a factor that is not > 0 is named before any episode."""
-    from tests import tiny_task  # noqa: F401  (registers table-press)
-
     rows = diag(tmp_path, "teacher-gains", "--task", "table-press", "--scales", "0.5,1", "--seeds", "0")
     assert list(rows["results"]) == ["0.5", "1"]
     for fig in rows["results"].values():

@@ -15,7 +15,7 @@ from phaforce_bench.app.cli import main as cli
 from phaforce_bench.lib.stats import format_rate, mcnemar_exact
 
 ROOT = Path(__file__).resolve().parents[1]
-CPU_EVAL = ROOT / "results" / "protocol_v2" / "cpu" / "eval"  # the cpu study of protocol v2
+CPU_EVAL = ROOT / "results" / "archive" / "protocol_v2" / "cpu" / "eval"  # the cpu study of protocol v2
 
 
 def write_trials(folder, method, task, outcomes, metrics=None, profile="cpu"):

@@ -87,6 +87,14 @@ def test_generated_tables_are_the_committed_files(path):
     assert fill_tables(text, path.parent, str(path)) == text, f"run: phaforce-bench tables --fill {path}"
 
 
+def test_the_readme_headline_tables_are_generated_from_the_committed_study():
+    """The README's results are the `cpu` study's files (filled by `phaforce-bench tables --fill README.md`), the
+    paper's beside them and the rank agreement under them; the equality itself is the test above."""
+    marked = [OPEN.match(line)[1] for line in (ROOT / "README.md").read_text().split("\n") if OPEN.match(line)]
+    assert marked[:3] == ["results/cpu/tables/main.md", "results/cpu/tables/paper_main.md",
+                          "results/cpu/tables/rank_agreement.md"]
+
+
 @pytest.mark.skipif(importlib.util.find_spec("mkdocs") is None, reason="the docs extra is not installed")
 def test_the_docs_site_builds_strictly(tmp_path):
     done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],

@@ -171,7 +171,6 @@ def test_the_gripper_head_commands_only_the_tasks_levels_and_adds_its_cross_entr
     from dataclasses import replace
 
     from phaforce_bench.core.registry import get_task
-    from tests import tiny_task  # noqa: F401  (registers table-press)
 
     config = replace(apply_profile(DPConfig(), "smoke"), gripper_head=True)
     with pytest.raises(ValueError, match="gripper levels"):

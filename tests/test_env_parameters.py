@@ -17,7 +17,6 @@ from robosuite_tasks.contact_env import ContactRichEnv
 from robosuite_tasks.drawer.env import DrawerOpening
 from robosuite_tasks.plug_in.env import USBPlugIn
 from robosuite_tasks.wiping.env import Wiping
-from tests import tiny_task  # noqa: F401  (registers table-press)
 
 WIPE = get_task("wipe-id")
 PLUMBING = {"obs_mode", "ignore_done", "robots", "seed", "control_freq", "reward_shaping", "use_camera_obs",

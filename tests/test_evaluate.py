@@ -9,7 +9,7 @@ import torch
 from phaforce_bench.app.evaluate import evaluate
 from phaforce_bench.core.policy import Policy, PolicyConfig
 from phaforce_bench.core.registry import get_task, register_method
-from tests import tiny_task  # noqa: F401  (registers table-press)
+from phaforce_tiny_task.env import TablePress
 
 SPEC = get_task("table-press")
 
@@ -227,7 +227,7 @@ def test_the_code_version_is_dirty_for_changed_code_not_for_results_or_docs(tmp_
     assert describe_checkout(tmp_path / "pkg") == commit + "-dirty"
 
 
-class UnstableTablePress(tiny_task.TablePress):
+class UnstableTablePress(TablePress):
     """The tiny task whose state blows up at the fifth control step of every episode."""
 
     def _post_action(self, action):

@@ -7,7 +7,6 @@ from phaforce_bench.core.executor import ExecutorConfig, SlowFastActor, run_epis
 from phaforce_bench.core.fast import compose_residual
 from phaforce_bench.core.policy import Chunk, FastOutput, Policy, PolicyConfig
 from phaforce_bench.core.registry import get_task
-from tests import tiny_task  # noqa: F401
 
 SPEC = get_task("table-press")
 

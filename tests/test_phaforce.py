@@ -12,7 +12,6 @@ from phaforce_bench.core.policy import apply_profile, load_policy
 from phaforce_bench.core.registry import get_task, method_class
 from phaforce_bench.lib.spec import ALPHA_RPY, ALPHA_XYZ, CHANNELS
 from phaforce_bench.app.train import train_method
-from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_data import labelled, recorded, write_dataset  # noqa: F401  (recorded: a fixture)
 
 TASKS = ("charger", "usb", "drawer", "wipe-id")

@@ -8,7 +8,6 @@ import pytest
 from phaforce_bench.core.rollout import rollout
 from phaforce_bench.lib.constants import CONTROL_FREQ, SUCCESS_HOLD_S, SUCCESS_HOLD_STEPS
 from phaforce_bench.core.registry import get_task
-from tests import tiny_task  # noqa: F401  (registers table-press)
 
 SPEC = get_task("table-press")
 
@@ -138,12 +137,13 @@ def test_the_headroom_rule_is_twice_the_median_and_1_3_times_the_longest_in_whol
 
 
 def test_each_tasks_horizon_has_the_headroom_over_its_experts_committed_demonstrations():
-    """results/horizons.json (`phaforce-bench diag horizons --seeds 0-79`, the run profiles' demonstration seeds) holds
-    each expert's episode lengths; the declared horizon is what they were measured at, with the rule's headroom."""
+    """results/tasks/horizons.json (`phaforce-bench diag horizons --seeds 0-79`, the run profiles' demonstration
+    seeds) holds each expert's episode lengths; the declared horizon is what they were measured at, with the rule's
+    headroom."""
     import json
     from pathlib import Path
 
-    record = json.loads((Path(__file__).resolve().parents[1] / "results" / "horizons.json").read_text())
+    record = json.loads((Path(__file__).resolve().parents[1] / "results" / "tasks" / "horizons.json").read_text())
     assert set(record["results"]) == {"charger", "usb", "drawer", "wipe-id", "wipe-ood"}
     for name, r in record["results"].items():
         spec = get_task(name)

@@ -13,7 +13,6 @@ from phaforce_bench.core.policy import apply_profile, load_policy, save_policy
 from phaforce_bench.core.policy.base import Chunk
 from phaforce_bench.core.registry import method_class
 from phaforce_bench.app.train import train_method
-from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_data import labelled, write_dataset
 
 # Normalised L1 reconstruction of held-out chunks after the test's short training, as a fraction of the error of

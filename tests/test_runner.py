@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from phaforce_bench.app.runner.plan import ABLATIONS, RUN_PROFILES, Job, evaluations, plan_jobs, resolve_profile
+from phaforce_bench.app.runner.plan import (ABLATIONS, RUN_PROFILES, Job, evaluations, evaluations_first, plan_jobs,
+                                            resolve_profile)
 from phaforce_bench.app.runner.scheduler import run_jobs
 from phaforce_bench.core.registry import method_class, method_names
 from phaforce_bench.reporting.tables import table_rows
@@ -146,9 +147,13 @@ def test_a_job_running_when_the_run_is_stopped_keeps_its_time_so_far(tmp_path):
     assert "b" not in records[-1]["durations"]
 
 
+HERE = "AMD EPYC (family 26, model 2, stepping 1), 2 cores, 24 GiB, Linux 7.3.0, MUJOCO_GL=egl, torch 2.13.0+cpu"
+
+
 def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_machine(tmp_path):
     from phaforce_bench.app.runner.report import recorded_durations
     from phaforce_bench.app.runner.scheduler import FIRST_GUESS_S, Progress
+    from phaforce_bench.lib.machine import machine_description
 
     def job(kind, method, task):
         return Job(kind, f"{kind} {method} on {task}", [], done=tmp_path / task, method=method, task=task)
@@ -156,7 +161,7 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
             job("eval", "dp", "usb")]
     (tmp_path / "run.json").write_text(json.dumps({"sessions": [  # an earlier session of the run, as run.json has it
         {"job_wall_s": {"train dp on usb": 1000.0, "train phaforce on usb": 2000.0, "eval dp on usb": 9.0},
-         "failed": {"eval dp on usb": "exit status 1"}}]}))
+         "failed": {"eval dp on usb": "exit status 1"}, "machine": machine_description()}]}))
     history = recorded_durations(tmp_path)
     assert history == {"train dp on usb": 1000.0, "train phaforce on usb": 2000.0}  # a failed job's time is not one
     progress = Progress(jobs, workers=2, log=lambda *a: None, history=history)
@@ -166,12 +171,13 @@ def test_the_eta_comes_from_the_durations_of_the_same_kind_and_method_on_this_ma
     assert progress.estimate(job("train", "rdp", "usb")) == 1000.0
     assert progress.estimate(job("train", "toy", "usb")) == 1500.0
     assert progress.estimate(jobs[3]) == FIRST_GUESS_S["eval"]  # nothing of the kind timed
-    assert progress.eta([jobs[2], jobs[3]], [], now=0.0) == (2000.0 + FIRST_GUESS_S["eval"]) / 2
+    assert progress.eta([jobs[2], jobs[3]], [], now=0.0) == 2000.0  # side by side: the longer one's end
     assert recorded_durations(tmp_path / "none") == {}
     # a training stopped with its session and resumed by the next counts both parts; one still unfinished, none
     (tmp_path / "run.json").write_text(json.dumps({"sessions": [
-        {"job_wall_s": {}, "job_interrupted_s": {"train dp on usb": 700.0, "train rdp on usb": 50.0}},
-        {"job_wall_s": {"train dp on usb": 300.0}}]}))
+        {"job_wall_s": {}, "job_interrupted_s": {"train dp on usb": 700.0, "train rdp on usb": 50.0},
+         "machine": machine_description()},
+        {"job_wall_s": {"train dp on usb": 300.0}, "machine": machine_description()}]}))
     assert recorded_durations(tmp_path) == {"train dp on usb": 1000.0}
     # a finished training's own logs carry its time over every session (a resume before job_interrupted_s existed,
     # or a run of the job's command outside the runner): the larger of the two counts
@@ -241,10 +247,12 @@ def test_run_dry_run_prints_the_plan_of_the_profile_and_writes_nothing(tmp_path,
     from phaforce_bench.app.cli import main
 
     out = tmp_path / "quick"
-    assert main(["run", "--profile", "quick", "--out", str(out), "--dry-run", "--video"]) == 0  # 8 jobs + 3 videos
+    # 8 jobs, 9 of the profile's sweep evaluations and 3 videos, estimated by the calibration (no records here)
+    assert main(["run", "--profile", "quick", "--out", str(out), "--dry-run", "--video"]) == 0
     printed = capsys.readouterr().out
     assert "to run  collect charger" in printed and "to run  video phaforce_wo_fast on charger" in printed
-    assert printed.strip().splitlines()[-1].startswith("0 of 11 jobs done, 11 to run: ETA") and not out.exists()
+    assert "to run  eval dp on charger at socket_offset=0.003" in printed and "calibrating: 20 jobs" in printed
+    assert printed.strip().splitlines()[-1].startswith("0 of 20 jobs done, 20 to run: ETA") and not out.exists()
 
 
 def test_a_plan_needing_an_unknown_job_is_refused(tmp_path):
@@ -270,8 +278,10 @@ def test_a_sweep_evaluates_the_runs_policies_across_the_parameter_on_the_tasks_t
     assert str(seed2.done).endswith("sweeps/board_raise=0.01/eval_phaforce_wo_fast_wipe-id_seed2.summary.json")
     assert "runs/phaforce_wo_fast_wipe-id_seed2/policy.pt" in " ".join(seed2.argv)
     cells = sum(profile.seeds_of(m) for m, _ in evaluations(profile))
-    latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,6"))  # 0: the evaluation's own setting
-    assert latency[0].argv[-2:] == ["--latency", "6"] and len(latency) == cells
+    # 3 is the evaluation's own planner latency (eval --latency's default, ExecutorConfig's): read from eval/, not run
+    latency = sweep_jobs(profile, tmp_path, *parse_sweep("latency_steps=0,3,6"))
+    assert sorted({tuple(j.argv[-2:]) for j in latency}) == [("--latency", "0"), ("--latency", "6")]
+    assert len(latency) == 2 * cells
     protocol = sweep_jobs(profile, tmp_path, *parse_sweep("early_stop=1,0"))  # the same policies to the horizon
     end_state = next(j for j in protocol if j.name == "eval dp on charger at early_stop=0")
     assert len(protocol) == cells and end_state.argv[-1] == "--no-early-stop"
@@ -540,3 +550,154 @@ def test_a_trainings_evaluations_and_sweeps_run_before_the_next_training(tmp_pat
     with pytest.raises(ValueError, match="cycle"):
         evaluations_first([Job("eval", "x", ["x"], done=tmp_path / "x", needs=("y",)),
                            Job("eval", "y", ["y"], done=tmp_path / "y", needs=("x",))])
+
+
+def test_only_sessions_of_this_machine_give_rates_and_a_description_without_the_cpu_family_is_none():
+    from phaforce_bench.app.runner.rates import cpu_identity, same_machine
+
+    assert cpu_identity(HERE) == ("AMD EPYC (family 26, model 2, stepping 1)", 2)
+    assert same_machine(HERE.replace("torch 2.13.0+cpu", "torch 2.14.0+cpu"), HERE)  # the CPU and its cores
+    assert not same_machine(HERE.replace("family 26", "family 25"), HERE)  # another generation of one name
+    assert not same_machine(HERE.replace("2 cores", "4 cores"), HERE)
+    # written before descriptions named the family: "AMD EPYC" covers two generations on this VM
+    assert not same_machine("AMD EPYC, 2 cores, 24 GiB, Linux 7.3.0, MUJOCO_GL=egl", HERE)
+    assert not same_machine(None, HERE) and not same_machine(HERE, "AMD EPYC, 2 cores")
+
+
+def test_a_folders_sessions_of_other_machines_are_left_out_of_the_history(tmp_path):
+    from phaforce_bench.app.runner.report import recorded_durations
+
+    (tmp_path / "run.json").write_text(json.dumps({"sessions": [
+        {"job_wall_s": {"train dp on usb": 1000.0}, "machine": HERE},
+        {"job_wall_s": {"train phaforce on usb": 5000.0}, "machine": HERE.replace("family 26", "family 25")},
+        {"job_wall_s": {"eval dp on usb": 70.0}, "machine": "AMD EPYC, 2 cores, 24 GiB, Linux 7.3.0"},
+        {"job_wall_s": {"collect usb": 20.0}},
+        {"job_wall_s": {"train dp on usb": 7.0}, "machine": HERE}]}))  # a later session found it done
+    assert recorded_durations(tmp_path, machine=HERE) == {"train dp on usb": 1000.0}
+
+
+def test_the_calibration_estimates_a_job_this_machine_has_not_timed_and_a_timed_rate_comes_first(tmp_path):
+    from phaforce_bench.app.runner.scheduler import FIRST_GUESS_S, Progress
+
+    def job(kind, method, task, work=1.0):
+        return Job(kind, f"{kind} {method} on {task}", [], done=tmp_path / task, method=method, task=task, work=work)
+    dp, phaforce, rdp, wo_pb = (job("train", "dp", "usb", 10.0), job("train", "phaforce", "usb", 10.0),
+                                job("train", "rdp", "usb"), job("train", "phaforce_wo_pb", "usb"))
+    calibrated = {dp.name: 300.0, phaforce.name: 700.0, rdp.name: 450.0}
+    progress = Progress([dp, phaforce, rdp, wo_pb], workers=2, log=lambda *a: None,
+                        history={dp.name: 1000.0}, calibrated=calibrated)
+    assert progress.estimate(dp) == 1000.0  # this machine's own time of the job beats the calibration's
+    assert progress.estimate(phaforce) == 700.0 and progress.estimate(rdp) == 450.0  # not DP's rate: untimed
+    assert progress.estimate(wo_pb) == 100.0  # neither: the nearest timed base class's (DP's) rate, per unit
+    assert Progress([job("eval", "dp", "usb")], 2, None).estimate(job("eval", "dp", "usb")) == FIRST_GUESS_S["eval"]
+
+
+def test_the_calibration_times_each_part_once_and_scales_it_by_each_jobs_size(tmp_path, monkeypatch):
+    """No real job runs: the timings are replaced; the estimates follow the job's size and the JOB_FACTORS."""
+    from phaforce_bench.app.runner import rates
+    from phaforce_bench.core.registry import get_task
+
+    calls = []
+    monkeypatch.setattr(rates, "_rollout", lambda task: (calls.append(("env", task)) or (0.002, [{}])))
+    monkeypatch.setattr(rates, "_synthetic_dataset", lambda path, task, frames, samples: path)
+    monkeypatch.setattr(rates, "_training_rates", lambda method, data, profile: calls.append(("train", method))
+                        or {"main": 0.1})
+    monkeypatch.setattr(rates, "_eval_step_seconds", lambda method, profile: calls.append(("eval", method)) or 0.003)
+    jobs = plan_jobs(resolve_profile("cpu", tasks=["charger", "wipe-id"], methods=["dp"]), tmp_path)
+    estimates = rates.calibrate(jobs, "cpu", log=lambda *a: None)
+    assert set(estimates) == {j.name for j in jobs}
+    # each part timed once for the whole plan (a method's planning and corrector calls twice, the faster kept)
+    assert sorted(set(calls)) == [("env", "charger"), ("env", "wipe-id"), ("eval", "dp"), ("train", "dp")]
+    assert calls.count(("train", "dp")) == calls.count(("env", "charger")) == 1 and calls.count(("eval", "dp")) == 2
+    factor, start = rates.JOB_FACTORS["train"]
+    assert estimates["train dp on charger"] == pytest.approx(start + factor * 6000 * 0.1)
+    assert estimates["train dp on wipe-id"] == pytest.approx(start + factor * 12000 * 0.1)  # the cpu wiping recipe
+    assert estimates["train dp on charger seed 1"] == estimates["train dp on charger"]
+    factor, start = rates.JOB_FACTORS["eval"]
+    horizon = get_task("wipe-id").horizon
+    assert estimates["eval dp on wipe-id"] == pytest.approx(start + factor * 20 * horizon * (0.002 + 0.003))
+    factor, start = rates.JOB_FACTORS["collect"]
+    assert estimates["collect charger"] == pytest.approx(start + factor * 80 * get_task("charger").horizon * 0.002 / 2)
+    assert rates.calibrate(jobs, "paper", obs_mode="image") == {}  # image observations: left to the first guesses
+
+
+def test_a_failed_calibration_leaves_the_job_to_its_first_guess(tmp_path, monkeypatch):
+    from phaforce_bench.app.runner import rates
+
+    def broken(task):
+        raise RuntimeError("no GL")
+    monkeypatch.setattr(rates, "_rollout", broken)
+    said = []
+    jobs = plan_jobs(resolve_profile("quick"), tmp_path)
+    assert rates.calibrate(jobs, "quick", log=said.append) == {"derive phaforce_wo_fast on charger": rates.DERIVE_S}
+    assert any("collect charger not timed (RuntimeError: no GL)" in line for line in said)
+
+
+def test_the_calibration_times_a_real_network_and_environment_in_seconds(tmp_path):
+    """The real timings on the smoke profile's network: every job of a small plan gets a positive estimate."""
+    from phaforce_bench.app.runner import rates
+
+    profile = RUN_PROFILES["quick"].__class__("toy", "smoke", tasks=("usb",), methods=("dp",), ablations={},
+                                              demos=2, trials=2, workers=1)
+    jobs = plan_jobs(profile, tmp_path)
+    said = []
+    estimates = rates.calibrate(jobs, "smoke", log=said.append)
+    assert set(estimates) == {j.name for j in jobs} and all(e > 0 for e in estimates.values()), said
+
+
+def test_the_eta_is_the_end_of_the_schedule_the_scheduler_would_run():
+    """The committed quick run's per-job times (results/quick/run.json, first session: its 8 jobs in 512 s on 2
+    workers) give its schedule: collect, the two trainings side by side, each one's evaluations after it."""
+    from phaforce_bench.app.runner.scheduler import Progress, schedule_end
+
+    root = Path(__file__).resolve().parents[1] / "results" / "quick"
+    record = json.loads((root / "run.json").read_text())
+    durations = record["sessions"][0]["job_wall_s"]
+    jobs = evaluations_first(plan_jobs(resolve_profile("quick"), root))
+    assert set(durations) == {j.name for j in jobs}
+    end = schedule_end([], {}, jobs, lambda j: durations[j.name], 2)
+    assert end == pytest.approx(record["sessions"][0]["wall_s"], rel=0.05)
+    assert end > sum(durations.values()) / 2 + 60  # not the sum over the workers: the PhaForce training waits
+    # one worker: one job after another; a job still running counts what it has left
+    assert schedule_end([], {}, jobs, lambda j: durations[j.name], 1) == pytest.approx(sum(durations.values()))
+    progress = Progress(jobs, 2, None, history=durations)
+    train = next(j for j in jobs if j.name == "train phaforce on charger")
+    rest = [j for j in jobs if j.name not in ("collect charger", "train dp on charger", train.name)]
+    assert progress.eta(rest, [(train, 0.0)], now=400.0) == pytest.approx(21.3 + 46.0 + 4.5 + 54.0, abs=15)
+
+
+def test_the_quick_profile_sweeps_what_its_committed_folder_holds_unless_told_not_to(tmp_path, capsys):
+    from phaforce_bench.app.cli import main
+    from phaforce_bench.app.runner.plan import run_sweeps
+
+    quick = resolve_profile("quick")
+    root = Path(__file__).resolve().parents[1] / "results" / "quick"
+    committed = sorted(p.name.partition("=")[0] for p in (root / "sweeps").iterdir())
+    assert sorted({p for p, _ in run_sweeps(quick)}) == sorted(set(committed))  # the main command makes them
+    assert run_sweeps(quick, profile_sweeps=False) == []
+    assert dict(run_sweeps(quick, ["socket_offset=0,0.002"]))["socket_offset"] == (0.0, 0.002)  # replaced
+    assert run_sweeps(resolve_profile("quick", tasks=["wipe-id"])) == [("early_stop", (1, 0))]  # no socket there
+    assert main(["run", "--profile", "quick", "--out", str(tmp_path / "q"), "--dry-run", "--no-profile-sweeps"]) == 0
+    assert "at socket_offset" not in capsys.readouterr().out
+
+
+def test_a_dry_run_calibrates_only_what_this_machines_records_in_the_folder_do_not_time(tmp_path, monkeypatch,
+                                                                                      capsys):
+    from phaforce_bench.app.cli import main
+    from phaforce_bench.app.runner import rates
+    from phaforce_bench.lib.machine import machine_description
+
+    asked = []
+    monkeypatch.setattr(rates, "calibrate", lambda jobs, *a, **k: asked.append([j.name for j in jobs]) or
+                        {j.name: 1.0 for j in jobs})
+    out = tmp_path / "q"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "results" / "quick", out)  # as a fresh clone has it
+    argv = ["run", "--profile", "quick", "--out", str(out), "--dry-run", "--no-profile-sweeps"]
+    assert main(argv) == 0  # its sessions name no CPU family: not this machine's for sure
+    assert len(asked[-1]) == 8 and "calibrating: 8 jobs" in capsys.readouterr().out
+    record = json.loads((out / "run.json").read_text())
+    for session in record["sessions"]:
+        session["machine"] = machine_description()
+    (out / "run.json").write_text(json.dumps(record))
+    assert main(argv) == 0 and len(asked) == 1  # every job timed here before: no calibration
+    assert "ETA 0:08:" in capsys.readouterr().out.splitlines()[-1]  # the committed 512 s, scheduled

@@ -339,19 +339,6 @@ def test_fill_names_the_line_of_a_broken_marker_and_a_missing_file(tmp_path, tex
     assert "README.md" in str(e.value)
 
 
-def test_the_readme_shows_the_committed_tables():
-    """Every table the README marks as generated is the committed file's text: `phaforce-bench tables --fill
-    README.md` after a study's tables are rewritten, or this fails."""
-    from pathlib import Path
-
-    from phaforce_bench.reporting.readme import OPEN, fill_tables
-
-    readme = Path(__file__).resolve().parent.parent / "README.md"
-    text = readme.read_text()
-    assert sum(bool(OPEN.match(line)) for line in text.split("\n")) >= 10
-    assert fill_tables(text, readme.parent, "README.md") == text, "run: phaforce-bench tables --fill README.md"
-
-
 def test_tables_fill_from_the_command_line(tmp_path, capsys):
     from phaforce_bench.app.cli import main as cli
 

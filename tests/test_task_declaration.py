@@ -12,11 +12,12 @@ from phaforce_bench.lib.spec import (
     ALPHA_RPY, ALPHA_XYZ, CHANNELS, Phase, comply_teacher, force_tracking_teacher,
 )
 from phaforce_bench.core.registry import get_task, task_names
-from tests import tiny_task
+from phaforce_tiny_task import env as _tiny_env  # noqa: F401  (registers TablePress with robosuite)
+from phaforce_tiny_task.spec import TABLE_PRESS
 
 
 def test_adding_a_task_is_one_env_one_declaration_one_expert():
-    """tests/tiny_task.py is the whole recipe of docs/adding_a_task.md, and everything picks it up."""
+    """The example package examples/tiny_task, the whole recipe of docs/adding_a_task.md: everything picks it up."""
     assert "table-press" in task_names()
     spec = get_task("table-press")
     env = robosuite.make("TablePress", robots="Rizon4s", obs_mode="state")
@@ -35,7 +36,7 @@ def test_paper_teacher_gains():
 
 
 def test_forbidden_channels_of_a_phase_receive_no_correction():
-    spec = tiny_task.SPEC
+    spec = TABLE_PRESS
     c = np.arange(1.0, 7.0)  # a raw channel residual c_t in every channel
     belief = spec.one_hot("press")
     routed = spec.route(c, belief, contact_prob=1.0)
@@ -44,7 +45,7 @@ def test_forbidden_channels_of_a_phase_receive_no_correction():
 
 def test_routing_is_a_phase_belief_mixture_of_masks_gated_by_contact():
     """delta_xi_t = p_c (sum_k p_k B_k) c_t."""
-    spec = tiny_task.SPEC
+    spec = TABLE_PRESS
     c = np.ones(6)
     belief = np.array([0.5, 0.25, 0.25])
     np.testing.assert_allclose(spec.route(c, belief, contact_prob=0.8), 0.8 * 0.25 * np.eye(6)[2])
@@ -52,7 +53,7 @@ def test_routing_is_a_phase_belief_mixture_of_masks_gated_by_contact():
 
 
 def test_the_mixed_teacher_is_the_belief_weighted_phase_teachers_gated_by_contact():
-    spec = tiny_task.SPEC
+    spec = TABLE_PRESS
     wrench = np.array([1.0, 2.0, -20.0, 0.1, 0.2, 0.3])
     belief = np.array([0.2, 0.7, 0.1])
     expected = 0.6 * 0.7 * ALPHA_XYZ * (-20.0 - -10.0) * np.eye(6)[2]
@@ -79,7 +80,7 @@ def test_bad_declarations_are_rejected():
     with pytest.raises(ValueError, match="no teacher"):
         Phase("search", ("x",))
     with pytest.raises(ValueError, match="no phase 'insert'"):
-        tiny_task.SPEC.phase_index("insert")
+        TABLE_PRESS.phase_index("insert")
 
 
 def test_the_executed_pose_is_the_slow_pose_composed_with_the_fast_offset_in_the_tcp_frame():
@@ -164,7 +165,9 @@ def test_the_task_table_in_the_docs_is_generated_from_the_declarations():
 
 
 # ------------------------------------------------------------------ task packages
-TASK_PACKAGES = {"plug_in": ("charger", "usb"), "drawer": ("drawer",), "wiping": ("wipe-id", "wipe-ood")}
+TASK_PACKAGES = {"robosuite_tasks.plug_in": ("charger", "usb"), "robosuite_tasks.drawer": ("drawer",),
+                 "robosuite_tasks.wiping": ("wipe-id", "wipe-ood"),
+                 "phaforce_tiny_task": ("table-press",)}  # the example of docs/adding_a_task.md follows the same rules
 NUMPY_ONLY = ("constants", "labels", "metrics")  # what labelling, metrics and teachers read: no simulator
 
 
@@ -184,11 +187,10 @@ def _imports(path):
 
 
 def _package_modules(package):
+    import importlib
     from pathlib import Path
 
-    import robosuite_tasks
-
-    root = Path(robosuite_tasks.__file__).parent / package
+    root = Path(importlib.import_module(package).__file__).parent
     return {p.stem: _imports(p) for p in sorted(root.glob("*.py"))}
 
 
@@ -197,8 +199,9 @@ def test_only_the_declaration_imports_the_task_package_and_no_module_imports_its
     """spec.py imports the numpy-only modules; env, expert and validity checks are named by reference;
     nothing imports spec; the package's import graph has no cycle; __init__ imports nothing."""
     modules = _package_modules(package)
-    assert {"constants", "env", "expert", "labels", "metrics", "spec"} <= set(modules)
-    prefix = f"robosuite_tasks.{package}."
+    assert {"constants", "env", "expert", "labels", "spec"} <= set(modules)  # metrics: where the task has its own
+    assert "metrics" in modules or not package.startswith("robosuite_tasks.")
+    prefix = f"{package}."
     own = {name: {m[len(prefix):].split(".")[0] for m in imported if m.startswith(prefix)} & set(modules)
            for name, imported in modules.items()}
     assert own["spec"] <= set(NUMPY_ONLY), own["spec"]  # env, expert, validity: by "module:attr" reference
@@ -210,7 +213,7 @@ def test_only_the_declaration_imports_the_task_package_and_no_module_imports_its
         return any(dep == target or (dep not in seen and reaches(dep, target, seen + (dep,))) for dep in own[start])
 
     assert not [name for name in own if reaches(name, name)], own  # no module imports (via others) its importer
-    for name in NUMPY_ONLY:
+    for name in set(NUMPY_ONLY) & set(modules):
         simulator = {m for m in modules[name] if m.split(".")[0] in ("robosuite", "mujoco")
                      or m.startswith("robosuite_tasks.contact_env")}
         assert not simulator, (name, simulator)
@@ -223,15 +226,15 @@ def test_each_declaration_names_the_packages_phases_env_expert_and_checks_by_ref
     from phaforce_bench.lib.refs import resolve
     from phaforce_bench.core.registry import TASKS
 
-    constants = importlib.import_module(f"robosuite_tasks.{package}.constants")
+    constants = importlib.import_module(f"{package}.constants")
     for task in TASK_PACKAGES[package]:
         spec = get_task(task)
-        assert TASKS.reference(task).startswith(f"robosuite_tasks.{package}.spec:")  # an entry point of setup.cfg
+        assert TASKS.reference(task).startswith(f"{package}.spec:")  # an entry point (setup.cfg, pyproject.toml)
         assert spec.phase_names == constants.PHASES  # the labeller's phase indices are the declaration's
-        assert spec.env.startswith(f"robosuite_tasks.{package}.env:") and isinstance(resolve(spec.env), type)
-        assert spec.expert.startswith(f"robosuite_tasks.{package}.expert:") and callable(resolve(spec.expert))
+        assert spec.env.startswith(f"{package}.env:") and isinstance(resolve(spec.env), type)
+        assert spec.expert.startswith(f"{package}.expert:") and callable(resolve(spec.expert))
         for check in spec.validity_checks:
-            assert check.run.startswith(f"robosuite_tasks.{package}.validity:") and callable(resolve(check.run))
+            assert check.run.startswith(f"{package}.validity:") and callable(resolve(check.run))
     assert get_task("wipe-ood").train_task == "wipe-id" and get_task("wipe-ood").demo_task == "wipe-id"
     assert get_task("wipe-id").demo_task == "wipe-id"
 

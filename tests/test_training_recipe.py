@@ -10,7 +10,6 @@ import torch
 
 from phaforce_bench.core.data import SequenceDataset
 from phaforce_bench.core.registry import get_task
-from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_data import labelled, two_demo_file, write_dataset  # noqa: F401  (fixture)
 
 

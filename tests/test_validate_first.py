@@ -8,7 +8,6 @@ import phaforce_bench.app.evaluate as evaluate_app
 import phaforce_bench.app.train as train_app
 from phaforce_bench.app.cli import main
 from phaforce_bench.app.options import MAX_SEED
-from tests import tiny_task  # noqa: F401  (registers table-press)
 from tests.test_bad_input import untrained_checkpoint
 
 

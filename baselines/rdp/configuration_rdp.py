@@ -24,8 +24,8 @@ class RDPConfig(DPConfig):
     tokenizer_train_steps: int = 20_000  # stage 1 (not published for the reference; the tokenizer is tiny)
     profiles: ClassVar[dict] = {
         **DPConfig.profiles,
-        # 12000 tokenizer steps (~4 min on one core): held-out usb chunks decode to 2.4 mm / 0.50 deg (3000 steps:
-        # 3.5 mm / 0.64 deg; BENCHMARKS.md, "RDP"), small beside the latent stage's 6000 U-Net steps.
+        # 12000 tokenizer steps: held-out chunks decode to within a few mm and under a degree (docs/methods/rdp.md),
+        # and the tokenizer stage stays small beside the latent stage's 6000 U-Net steps.
         "cpu": {**DPConfig.profiles["cpu"], "tokenizer_train_steps": 12000},
         "quick": {**DPConfig.profiles["quick"], "tokenizer_train_steps": 2000},
         "smoke": {**DPConfig.profiles["smoke"], "tokenizer_train_steps": 10},

@@ -72,17 +72,19 @@ def _scan(markdown):
 
 
 def _rewrite_line(line, page_src, config, rewrite):
-    """`line` with every outside link passed through rewrite(rel, anchor, is_image); inline code untouched."""
-    pieces = re.split(r"(`+[^`\n]*?`+)", line)
-    for i in range(0, len(pieces), 2):
-        def inline(m):
-            found = _outside_target(m.group(3), page_src, config)
-            if found is None:
-                return m.group(0)
-            return f"{m.group(1)}[{m.group(2)}]({rewrite(*found, bool(m.group(1)))}{m.group(4)})"
+    """`line` with every outside link passed through rewrite(rel, anchor, is_image); a link inside inline code is
+    left as it is, a link whose text is code (``[`x.py`](../x.py)``) is rewritten."""
+    code = [m.span() for m in re.finditer(r"`+[^`\n]*?`+", line)]
 
-        pieces[i] = INLINE.sub(inline, pieces[i])
-    line = "".join(pieces)
+    def inline(m):
+        if any(start <= m.start() < end for start, end in code):  # a link shown as code, e.g. `[a](b)`
+            return m.group(0)
+        found = _outside_target(m.group(3), page_src, config)
+        if found is None:
+            return m.group(0)
+        return f"{m.group(1)}[{m.group(2)}]({rewrite(*found, bool(m.group(1)))}{m.group(4)})"
+
+    line = INLINE.sub(inline, line)
     m = REFERENCE.match(line)
     if m:
         found = _outside_target(m.group(2), page_src, config)

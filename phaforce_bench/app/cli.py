@@ -36,7 +36,7 @@ VERBS = {
     "eval": ("evaluate", "evaluate a checkpoint through the slow-fast executor"),
     "diag": ("diag", "diagnostics: where a policy's rollouts stop and why (phaforce-bench diag --help lists them)"),
     "plot": ("plot", "one episode's contact probability, phase belief and F_z (the paper's force figure)"),
-    "validity": ("validity", "benchmark validity: expert success, force being necessary (BENCHMARKS.md)"),
+    "validity": ("validity", "benchmark validity: expert success, force being necessary (docs/tasks/)"),
     "perf": ("perf", "measure simulation, rendering, planning (--plan) or training (--train) speed"),
     "snapshot": ("snapshot", "save one image from each camera"),
 }

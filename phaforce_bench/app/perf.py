@@ -1,11 +1,11 @@
 """Simulation speed: physics-only control steps/s, ms per camera frame, steps/s with three cameras.
 
-Run with `phaforce-bench perf`; figures go to BENCHMARKS.md with date, command and machine.
+Run with `phaforce-bench perf`; figures go to docs/performance.md with date, command and machine.
 Goals on a 2-core CPU: physics-only >= 240 control steps/s (10x real time at f_c = 24 Hz) and
 three 84x84 cameras >= 24 control steps/s (real time).
 
 `perf --substeps [--tasks ...]`: per task, the env's physics substep rate against raw `mujoco.mj_step` on the
-same model and states (issue 24's goal: a ratio >= 0.7 on every task).
+same model and states (the goal: a ratio >= 0.7 on every task).
 """
 
 import time
@@ -43,9 +43,9 @@ def run_perf(physics_steps=960, camera_steps=240, frames=100, size=84):
     """Measure and return a dict of named figures."""
     import robosuite
 
-    import robosuite_tasks  # noqa: F401
-    from robosuite_tasks.cameras import CAMERA_MJCF_NAMES
+    from phaforce_bench.core.registry import load_environments
 
+    load_environments()  # the tasks' packages register the robot and the base scene with robosuite
     results = {}
     env = robosuite.make("ContactRichEnv", robots="Rizon4s", camera_names=(), ignore_done=True)
     results["physics_only_steps_per_s"] = _steps_per_second(env, physics_steps)
@@ -53,7 +53,7 @@ def run_perf(physics_steps=960, camera_steps=240, frames=100, size=84):
     for quality in ("fast", "default"):
         env = robosuite.make("ContactRichEnv", robots="Rizon4s", camera_size=size, render_quality=quality, ignore_done=True)
         env.reset(seed=0)
-        per_cam = {c: _ms_per_frame(env, m, frames, size) for c, m in CAMERA_MJCF_NAMES.items()}
+        per_cam = {c: _ms_per_frame(env, m, frames, size) for c, m in env.CAMERA_MJCF_NAMES.items()}
         results[f"ms_per_frame_{quality}"] = float(np.mean(list(per_cam.values())))
         results[f"three_camera_steps_per_s_{quality}"] = _steps_per_second(env, camera_steps)
         env.close()
@@ -74,7 +74,7 @@ def format_perf(results):
     ])
 
 
-SUBSTEP_GOAL = 0.7  # issue 24: the env's substep rate at least 70 % of raw mj_step's
+SUBSTEP_GOAL = 0.7  # the env's substep rate at least 70 % of raw mj_step's: the task code costs little beside physics
 
 
 def _expert_actions(env, spec, steps, seed):

@@ -12,9 +12,10 @@ from phaforce_bench.app.options import COUNT, command_line
 
 
 def add_arguments(p):
-    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce, 9-27 min on "
-                                                      "2 cores), cpu (the whole study in state mode, hours) or paper "
-                                                      "(image observations, for a GPU)")
+    p.add_argument("--profile", default="quick", help="quick (the first run: charger, DP vs PhaForce and its "
+                                                      "sweeps, about a quarter of an hour on 2 cores: --dry-run "
+                                                      "estimates it on this machine), cpu (the whole study in state "
+                                                      "mode, hours) or paper (image observations, for a GPU)")
     p.add_argument("--tasks", nargs="+", help="only these tasks")
     p.add_argument("--methods", nargs="+", help="only these methods (ablation variants run on their own tasks)")
     p.add_argument("--trials", type=COUNT, help="evaluation trials per method and task (default: the profile's)")
@@ -27,7 +28,12 @@ def add_arguments(p):
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                    help="also evaluate the trained policies across a shifted parameter: an environment's (e.g. "
                         "board_raise=0,0.01,0.02,0.03,0.04, socket_offset=-0.004,0,0.004), latency_steps=0,3,6, or "
-                        "early_stop=1,0 (protocol v3 against the state at the horizon, the count before v3)")
+                        "early_stop=1,0 (protocol v3 against the state at the horizon, the count before v3); "
+                        "besides the profile's own sweeps (quick: socket_offset=0,0.003,0.006 and early_stop=1,0), "
+                        "replacing the one of the same parameter")
+    p.add_argument("--no-profile-sweeps", action="store_true",
+                   help="leave out the profile's own sweeps: the trainings and their evaluations only (a folder "
+                        "that differs from the committed results/<profile> by the sweep tables)")
     p.add_argument("--keep-evaluations", action="store_true",
                    help="count an evaluation whose records exist as done even where its policy is not on disk, and "
                         "run only what the missing evaluations need (a study continued on a machine, or in a session, "
@@ -47,8 +53,8 @@ def add_arguments(p):
 
 
 def main(args):
-    from phaforce_bench.app.runner.plan import (evaluations, evaluations_first, parse_sweep, plan_jobs,
-                                                resolve_profile, sweep_aliases, sweep_jobs, video_jobs)
+    from phaforce_bench.app.runner.plan import (evaluations, evaluations_first, plan_jobs, resolve_profile,
+                                                run_sweeps, sweep_aliases, sweep_jobs, video_jobs)
     from phaforce_bench.app.runner.folder import check_results_folder, hold_folder
     from phaforce_bench.app.runner.report import record_sweep_aliases, recorded_durations
     from phaforce_bench.app.runner.scheduler import plan_text
@@ -63,9 +69,8 @@ def main(args):
         warn_above_cores("run", profile.workers, "each job runs slower (and a collection spawns that many episode workers)")
     out = Path(args.out or f"results/{profile.name}")
     jobs, aliases = plan_jobs(profile, out), []
-    for text in args.sweep:  # the same checkpoints, evaluated across a shifted parameter
-        param, values = parse_sweep(text)
-        jobs += sweep_jobs(profile, out, param, values)
+    for param, values in run_sweeps(profile, args.sweep, not args.no_profile_sweeps):  # the same checkpoints,
+        jobs += sweep_jobs(profile, out, param, values)  # evaluated across a shifted parameter
         aliases.append((param, sweep_aliases(profile, param, values)))  # points the run evaluates anyway
     if args.video:
         jobs += video_jobs(profile, out)
@@ -83,7 +88,9 @@ def main(args):
                 print(f"sweep {param}={value:g} on {task}: the {source} evaluations of the run, not run again")
     if args.dry_run:
         check_results_folder(out, profile, jobs)
-        print(plan_text(jobs, recorded_durations(out, (*known, *jobs)), profile.workers, args.keep_evaluations, known))
+        history = recorded_durations(out, (*known, *jobs))
+        print(plan_text(jobs, history, profile.workers, args.keep_evaluations, known,
+                        _calibration(profile, jobs, history, known, args.keep_evaluations)))
         return
     check_writable(out / "run.json", "--out")
     command = command_line()
@@ -112,6 +119,8 @@ def _run(args, profile, out, jobs, pairs, command, known):
           f"a time{where}; writing {out}")
     session = datetime.datetime.now().isoformat(timespec="seconds")
     history = recorded_durations(out, (*known, *jobs))  # before this session's record joins it: the ETA's durations
+    # a Ray cluster's nodes are not this machine: its jobs are estimated from their own times as they finish
+    calibrated = {} if args.backend == "ray" else _calibration(profile, jobs, history, known, args.keep_evaluations)
 
     def record_so_far(timing):  # after every job: a killed run still reports the wall time it spent
         update_run_record(out, profile, command, timing, session)
@@ -121,7 +130,7 @@ def _run(args, profile, out, jobs, pairs, command, known):
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
         timing = run_jobs(jobs, out, workers, on_change=record_so_far, history=history,
-                          keep_evaluations=args.keep_evaluations, known=known, **backend)
+                          keep_evaluations=args.keep_evaluations, known=known, calibrated=calibrated, **backend)
     finally:
         signal.signal(signal.SIGTERM, previous)
         if stop_ray:
@@ -135,3 +144,19 @@ def _run(args, profile, out, jobs, pairs, command, known):
     if timing["failed"]:
         lines = "\n".join(f"  {name}: {why}" for name, why in timing["failed"].items())
         raise SystemExit(f"phaforce-bench run: {len(timing['failed'])} jobs did not finish:\n{lines}")
+
+
+def _calibration(profile, jobs, history, known, keep_evaluations):
+    """The calibration's estimates (rates.calibrate) of the jobs to run whose kind and method this machine's records
+    in the folder have not timed; {} where they all are."""
+    from phaforce_bench.app.runner.rates import calibrate
+    from phaforce_bench.app.runner.scheduler import Progress, up_to_date
+
+    skipped = up_to_date(jobs, keep_evaluations)
+    progress = Progress(jobs, profile.workers, log=None, history=history, known=known)
+    untimed = [j for j in jobs if j.name not in skipped and not progress.timed(j)]
+    if not untimed:
+        return {}
+    print(f"calibrating: {len(untimed)} jobs to estimate, of kinds and methods the folder holds no record of from "
+          f"this machine")
+    return calibrate(untimed, profile.policy_profile, profile.obs_mode, profile.train_device)

@@ -18,8 +18,10 @@ def main(args):
     import numpy as np
     import robosuite
 
-    import robosuite_tasks  # noqa: F401  (registers the environments with robosuite)
+    from phaforce_bench.core.registry import load_environments
     from phaforce_bench.lib.constants import DEFAULT_CAMERAS
+
+    load_environments()  # registers the tasks' environments (and the robot, the base scene) with robosuite
 
     env = robosuite.make(args.env, robots="Rizon4s", camera_size=args.size, camera_names=DEFAULT_CAMERAS)
     obs = env.reset(seed=args.seed)

@@ -9,8 +9,8 @@ def add_arguments(p):
     p.add_argument("--out", help="also write <table>.md / .csv / .tex into this folder")
     p.add_argument("--against", metavar="FOLDER",
                    help="instead, the table of what changed from the records in FOLDER (e.g. the study under the "
-                        "previous protocol, results/protocol_v2/cpu) to these: per method and task, the success "
-                        "rate in each, the change and the rank (table 'change')")
+                        "previous protocol, results/archive/protocol_v2/cpu) to these: per method and task, the "
+                        "success rate in each, the change and the rank (table 'change')")
     p.add_argument("--fill", nargs="+", metavar="MARKDOWN",
                    help="then put the current text of each table file named by a '<!-- table: FILE -->' ... "
                         "'<!-- /table -->' block into these Markdown files (e.g. README.md; paths relative to each "

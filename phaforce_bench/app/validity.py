@@ -4,8 +4,8 @@
 use), its scripted expert (success rate, 95 % Wilson interval, labeller/expert agreement, metric
 means) and then the validity checks the task declares (`TaskSpec.validity_checks`: e.g. a blind
 plug-in expert, a stiff drawer pull, the wipe-ood replays of the ID demonstrations). The checks live
-with their tasks and are imported by reference; nothing here names a task. Figures go to
-BENCHMARKS.md with the command, date and machine.
+with their tasks and are imported by reference; nothing here names a task. Figures go to the task pages
+(docs/tasks/) with the command, date and machine.
 """
 
 from phaforce_bench.core.figures import expert_figures, rate_figures

@@ -36,7 +36,7 @@ from phaforce_bench.core.rollout import rollout
 
 # Bumped when a change to the executor changes what a trained policy does: results of different versions do not
 # compare (core/versions.py says which older records carry over). 2: the start hold keeps a held object squeezed
-# (version 1 released the plug; BENCHMARKS.md). 3: a residual corrector sees the slow pose with its standing offset.
+# (version 1 released the plug). 3: a residual corrector sees the slow pose with its standing offset.
 EXECUTOR_VERSION = 3
 
 

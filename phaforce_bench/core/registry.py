@@ -152,6 +152,13 @@ def register_method(cls):
     return METHODS.register(cls)
 
 
+def load_environments(names=None):
+    """{task: its environment class} of every registered task (or of `names`). Importing a task's environment class
+    registers it with robosuite, with what its package registers beside it (robots, grippers, a base scene), so the
+    application reaches `robosuite.make` through the tasks' declarations rather than by importing their packages."""
+    return {name: get_task(name).env_class for name in (names or task_names())}
+
+
 def format_task_table(names=None) -> str:
     """Markdown table of the declared tasks: phases and the corrective subspace of each phase (the docs read this)."""
     lines = ["| task (CLI) | environment | phases (in order) | force-critical phases: corrective subspace (teacher) |",

@@ -1,5 +1,5 @@
 """The Markdown table of `phaforce-bench eval` summaries of any profiles and tasks, built from their records (never
-from file names): what `phaforce-bench diag eval-table` prints and benchmarks/refresh_tables.sh puts in BENCHMARKS.md.
+from file names): what `phaforce-bench diag eval-table` prints.
 
 Unlike the paper's tables (`phaforce-bench tables`: one profile, the five tasks), one row per (method, profile) and
 one column per task that any summary evaluated, then the wiping figures and the failed trials by the furthest phase

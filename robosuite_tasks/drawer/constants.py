@@ -9,7 +9,7 @@ import numpy as np
 # Paper Sec. IV-B; the phase label is an index into this tuple (the declaration in spec.py lists the same).
 PHASES = ("pick", "unlock", "pull", "done")
 # control steps: 18 s at 24 Hz, the headroom rule's (protocol v3: >= 2x the expert's median demonstration, 213
-# steps, and >= 1.3x its longest, 224; `phaforce-bench diag horizons`, results/horizons.json). 15 s before v3.
+# steps, and >= 1.3x its longest, 224; `phaforce-bench diag horizons`, results/tasks/horizons.json). 15 s before v3.
 HORIZON = 432
 # Corrective subspaces, TCP frame: z is the pull (TCP z points into the drawer front), yaw a twist about
 # it; x, y, roll, pitch are orthogonal to the pull, where yielding relieves binding.

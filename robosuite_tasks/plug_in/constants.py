@@ -9,7 +9,7 @@ import numpy as np
 PHASES = ("approach", "search", "recovery", "insert", "done")
 # control steps (30 s): a search out to the full spiral radius plus a retry fits. The headroom rule of protocol v3
 # (>= 2x the expert's median demonstration and >= 1.3x its longest; `phaforce-bench diag horizons`,
-# results/horizons.json) asks no more on the charger (longest 498 steps) and 37 s on usb, whose longest of 79
+# results/tasks/horizons.json) asks no more on the charger (longest 498 steps) and 37 s on usb, whose longest of 79
 # demonstrations takes 677 steps (one more of the 80 seeds needs 1394: not a demonstration at 720 or 888).
 HORIZON = 720
 USB_HORIZON = 888

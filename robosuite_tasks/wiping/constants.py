@@ -5,8 +5,8 @@ import numpy as np
 # Paper Sec. IV-B (iv)/(v); the phase label is an index into this tuple (the declaration lists the same).
 PHASES = ("pick", "approach", "wiping", "done")
 # control steps: 42 s at 24 Hz, the headroom rule's (protocol v3: >= 2x the expert's median demonstration, 502
-# steps, and >= 1.3x its longest, 532; `phaforce-bench diag horizons`, results/horizons.json). 30 s before v3, which
-# the slowest expert nearly filled. robosuite's own Wipe gives 50 s.
+# steps, and >= 1.3x its longest, 532; `phaforce-bench diag horizons`, results/tasks/horizons.json). 30 s before v3,
+# which the slowest expert nearly filled. robosuite's own Wipe gives 50 s.
 HORIZON = 1008
 
 # ---------------------------------------------------------------- sponge

@@ -94,9 +94,8 @@ class Wiping(ContactRichEnv):
     erased, which the cameras show in image mode. The board's height is left out (it is perceived, and the
     expert uses it): the state-mode analogue of a camera that sees where the board is far better than how
     high, so on WipingOOD the policy meets the paper's condition, a board 3 cm higher than its learned
-    heights. Measured (DP, `cpu` profile, 20 trials): seeing the height, the Wipe-ID policy never presses
-    the sponge on the raised board (0 N in every trial); without it, 15 of 20 trials wipe it at a mean
-    19.4 N with 22.5 % over-pressure (BENCHMARKS.md, "Learning study, part 2").
+    heights. A policy that sees the height meets the raised board as an input outside its training range and
+    does not press on it (see docs/tasks/wipe-ood.md).
 
     Success: at least half of the cells are erased, the sponge is still held and it has been lifted clear
     of the board (the wipe is over). Wiping score: 1 with >= 95 % of the cells erased, 0.5 with >= 50 %,
@@ -232,13 +231,13 @@ class Wiping(ContactRichEnv):
         Poses: position (sponge: 3; board: x-y 2 and top height 1) + yaw (cos, sin), with this episode's
         perception error. `erased_fraction` is the share of cells the cameras see erased (robosuite's Wipe
         observes its `proportion_wiped` the same way): without it a state-mode policy cannot tell that the
-        wipe is over, and the demonstrations lift the sponge only then (the learning study, BENCHMARKS.md).
+        wipe is over, and the demonstrations lift the sponge only then.
 
         The board's height is perceived (the expert aims its probing descent with it) but is not part of the
         `object_state` observation unless `observe_board_height`: a camera estimates a height far more
         coarsely than x-y, the demonstrations hold it constant (the perception error only), and a policy
-        that sees it meets the raised board as an input far outside its training range (measured: see the
-        class docstring). Hidden,
+        that sees it meets the raised board as an input far outside its training range (see the class
+        docstring). Hidden,
         the policy meets Wipe-OOD as the paper's vision policy does: its learned heights are 3 cm too deep.
         No hidden quantity (friction, contact softness, masses) is given.
         """

@@ -49,7 +49,7 @@ WIPE_ID = TaskSpec(
     funnel=tuple(Milestone(*m) for m in WIPING_FUNNEL),
     object_height_dims=(2,),  # the sponge's z (the board's height is not observed)
     gym_id="Wiping-v0",
-    # 2: the state observation gained erased_fraction and lost the board's height (issue 9). 3: evaluation protocol
+    # 2: the state observation gained erased_fraction and lost the board's height. 3: evaluation protocol
     # v3 (success is the condition held for 0.5 s, which ends the episode; the horizon with headroom). 4: the expert
     # wipes each stroke at its own force (expert.py, FORCE_TARGET_RANGE): new demonstrations, so new policies.
     version="4",

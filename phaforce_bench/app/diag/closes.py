@@ -1,7 +1,7 @@
-"""Rollout diagnostics: where a policy's episode departs from the demonstrations (the learning study).
+"""Rollout diagnostics: where a policy's episode departs from the demonstrations.
 
-A behaviour-cloned policy that scores 0 on a grasping task most often closes its gripper before it reaches
-the object (BENCHMARKS.md, "Learning study"). `first_close` finds the first commanded close of an episode
+A behaviour-cloned policy that fails a grasping task often closes its gripper before it reaches the object
+(see docs/methods/dp.md). `first_close` finds the first commanded close of an episode
 or a demonstration, with the TCP position there, so a rollout on a demonstration's own seed can be held
 against that demonstration: a close far from where the expert closed is a close in mid-air.
 """

@@ -2,7 +2,8 @@
 reproducibility check of a rerun: the same command on the same machine must give the same outcome and metrics for
 every seed.
 
-    phaforce-bench diag compare-records results/cpu/eval results      # eval_<method>_<task>.jsonl in both
+    phaforce-bench diag compare-records results/archive/protocol_v2/cpu/eval results/archive/protocol_v2/per_method
+    # eval_<method>_<task>.jsonl in both: protocol v2's study against its per-method evaluations
 
 For every eval_<method>_<task>.jsonl present in both folders: the seeds in common, how many trials agree exactly
 (success and every metric both records have; a metric added to the task since one of them was written is named, not

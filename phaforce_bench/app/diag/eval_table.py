@@ -1,7 +1,7 @@
 """`phaforce-bench diag eval-table SUMMARY...`: the Markdown table of `phaforce-bench eval` summaries, built from
 their records (never from file names).
 
-    phaforce-bench diag eval-table results/eval_*.summary.json       # or the folder: results
+    phaforce-bench diag eval-table results/archive/protocol_v2/per_method/eval_*.summary.json   # or the folder
 
 One row per (method, profile); one column per task that any summary evaluated, in the registry's order; then the
 wiping figures and the failed trials by the furthest phase they reached (phaforce_bench.reporting.summary_table).

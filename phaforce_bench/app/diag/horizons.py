@@ -2,9 +2,9 @@
 demonstration seeds, run past the horizon, and the horizon the headroom rule asks (at least twice the median and
 1.3 times the longest demonstration, the expert's successful episodes within the horizon: a longer one is not a
 demonstration, collect retries its seed; core.figures.headroom_horizon). The committed figures
-(results/horizons.json) are what each TaskSpec's horizon is checked against (tests/test_task_declaration.py).
+(results/tasks/horizons.json) are what each TaskSpec's horizon is checked against (tests/test_task_declaration.py).
 
-    phaforce-bench diag horizons --seeds 0-79 --out results/horizons.json
+    phaforce-bench diag horizons --seeds 0-79 --out results/tasks/horizons.json
 """
 
 import sys

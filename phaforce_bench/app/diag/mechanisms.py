@@ -53,11 +53,18 @@ def table(paths):
     return _module(kind).table(paths)
 
 
+def _is_rdp(policy):
+    """Whether `policy` is an RDP policy: an instance of the class the method registry names "rdp" (a subclass
+    too), found as every plug-in method is, so the application does not import the baselines' package."""
+    from phaforce_bench.core.registry import method_class, method_names
+
+    return "rdp" in method_names() and isinstance(policy, method_class("rdp"))
+
+
 def measure(run, data):
     """The measurements of the run folder `run` on the held-out demos of `data`, by the run's method."""
     from pathlib import Path
 
-    from baselines.rdp.modeling_rdp import ReactiveDiffusionPolicy
     from phaforce_bench.core.policy import load_policy
     from phaforce_bench.methods.phaforce.modeling_phaforce import PhaForcePolicy
 
@@ -69,7 +76,7 @@ def measure(run, data):
     policy, _ = load_policy(checkpoint)
     if isinstance(policy, PhaForcePolicy):
         kind = "phaforce_mechanisms"
-    elif isinstance(policy, ReactiveDiffusionPolicy):
+    elif _is_rdp(policy):
         kind = "rdp_mechanisms"
     else:
         raise ValueError(f"--run {run}: a {policy.name} run; mechanisms measures PhaForce (and its variants) or RDP")

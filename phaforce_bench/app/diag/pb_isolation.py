@@ -15,8 +15,9 @@ belief also shrinks the correction (each channel gets 1/K of c_t for each phase 
 what helps.
 
 Each is evaluated on the same 20 seeds as the registered methods (records results/diagnostics/eval_<variant>_<task>.jsonl,
-compared by `phaforce-bench diag paired phaforce diagnostics/<variant>`); RUNS holds phaforce_<task>/ and
-phaforce_wo_pb_<task>/:
+compared by `phaforce-bench diag paired archive/protocol_v2/per_method/phaforce diagnostics/<variant> --results
+results`); RUNS holds phaforce_<task>/ and phaforce_wo_pb_<task>/. The table reads the registered methods' records
+from --results (default: protocol v2's, results/archive/protocol_v2/per_method) and the variants' from --records:
 
     phaforce-bench diag pb-isolation --task usb [--runs runs] [--seeds 1000-1019]
     phaforce-bench diag pb-isolation --task wipe-id wipe-ood
@@ -45,8 +46,8 @@ def add_arguments(p):
                                                               "of these tasks (registered methods and variants)")
     p.add_argument("--runs", default="runs", metavar="DIR", help="where phaforce_<task>/ and phaforce_wo_pb_<task>/ "
                                                                  "are (default runs)")
-    p.add_argument("--results", default="results", metavar="DIR", help="--table: the registered methods' records "
-                                                                       "and diagnostics/ (default results)")
+    p.add_argument("--results", default="results/archive/protocol_v2/per_method", metavar="DIR",
+                   help="--table: the registered methods' records (default results/archive/protocol_v2/per_method)")
     p.add_argument("--seeds", type=seed_list, default=seed_list("1000-1019"), metavar="SEEDS",
                    help="a range of seeds, e.g. 1000-1019 (the default)")
     p.add_argument("--variants", nargs="*", default=list(VARIANTS)[:2], choices=list(VARIANTS))
@@ -104,19 +105,19 @@ def compose(demo_task, slow_belief, fast_belief, runs=Path("runs"), fast_scale=1
     return policy.eval().optimize_for_inference(), {k: str(v) for k, v in paths.items()}
 
 
-def table(tasks, results=Path("results")):
-    """Successes of 20 per (Slow belief, Fast belief) on each task, from the registered methods' and the variants'
-    records; "-" where a record is missing."""
-    results = Path(results)
+def table(tasks, results="results/archive/protocol_v2/per_method", records="results/diagnostics"):
+    """Successes of 20 per (Slow belief, Fast belief) on each task, from the registered methods' records (in
+    `results`) and the variants' (in `records`); "-" where a record is missing."""
+    results, records = Path(results), Path(records)
     rows = [("learned", "learned", "phaforce", results / "eval_phaforce_{t}.summary.json"),
-            ("learned", "uniform", "", results / "diagnostics" / "eval_slow_learned_fast_uniform_{t}.summary.json"),
-            ("uniform", "learned", "", results / "diagnostics" / "eval_slow_uniform_fast_learned_{t}.summary.json"),
+            ("learned", "uniform", "", records / "eval_slow_learned_fast_uniform_{t}.summary.json"),
+            ("uniform", "learned", "", records / "eval_slow_uniform_fast_learned_{t}.summary.json"),
             ("uniform", "uniform", "phaforce_wo_pb", results / "eval_phaforce_wo_pb_{t}.summary.json")]
-    for f in sorted((results / "diagnostics").glob("eval_fast_scaled_*_*.summary.json")):
+    for f in sorted(records.glob("eval_fast_scaled_*_*.summary.json")):
         scale = f.name[len("eval_fast_scaled_"):].split("_")[0]
         if not any(r[2] == f"x{scale}" for r in rows):
             rows.append(("learned", f"learned, delta_xi x {scale}", f"x{scale}",
-                         results / "diagnostics" / f"eval_fast_scaled_{scale}_{{t}}.summary.json"))
+                         records / f"eval_fast_scaled_{scale}_{{t}}.summary.json"))
     lines = ["| Slow gates' belief | Fast route's belief | " + " | ".join(tasks) + " |", "|---|---|" + "---|" * len(tasks)]
     for slow, fast, name, pattern in rows:
         cells = []
@@ -136,7 +137,7 @@ def main(args):
     if bool(args.task) == bool(args.table):
         raise ValueError("give either --task TASK ... (evaluate the variants) or --table TASK ... (print their table)")
     if args.table:
-        print(table(args.table, args.results))
+        print(table(args.table, args.results, args.records))
         return
     from phaforce_bench.app.evaluate import evaluate, summary_path
     from phaforce_bench.core.registry import get_task

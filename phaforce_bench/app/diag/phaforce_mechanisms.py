@@ -10,8 +10,7 @@ zero), over all steps and over the steps where the target is not ~0; in RESIDUAL
 Fast's wrench gain: with CAP's outputs held, the whole wrench history of a routed channel shifted by +-5 N (or
 +-0.25 N m), the change of delta_xi_t in that channel over the teacher's change (1.0 = Fast follows the wrench as its
 teacher does; near 0 = it predicts its target from other inputs, which need not mean at test what they meant in the
-demonstrations: the wiping corrector of 2026-12-19 read 0.1 of the force from the wrench and most of the rest from
-the plan-to-TCP gap).
+demonstrations, e.g. the plan-to-TCP gap).
 Slow: is the force path used? The clipped alpha, the injected share alpha p^c |Delta_perp| / |v_t| of the fused
 token on contact and free-space steps, and the mean head gate g^head per true phase.
 """

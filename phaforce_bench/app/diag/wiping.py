@@ -1,16 +1,29 @@
 """What the wiping diagnostics share: the one definition of a pressing step, the height index, the board frame, the
 grip's losses, the gripper command's flips, the carry over the board's edge and the strokes' figures."""
 
+import functools
+import inspect
+
 import numpy as np
 
 from phaforce_bench.core.data import Z  # the height in proprio (TCP position first); the sponge's too, in its state
-from robosuite_tasks.wiping.metrics import PRESSED_FORCE  # N: the sponge pressing the board (the erase threshold)
+from phaforce_bench.core.registry import get_task
+
+WIPING_TASK = "wipe-id"  # whose environment declares the erase threshold (Wipe-OOD's subclasses it)
+
+
+@functools.cache
+def pressed_force():
+    """N: the normal force above which the sponge presses the board hard enough to erase (the funnel's "pressed"):
+    the default `erase_force_threshold` of the wiping environment, found through the task registry."""
+    init = inspect.signature(get_task(WIPING_TASK).env_class.__init__)
+    return init.parameters["erase_force_threshold"].default
 
 
 def pressing(episode):
     """(F_n (T,), the steps the sponge presses the board (T,) bool) of an episode."""
     force = np.array([e["normal_force"] for e in episode.evaluations])
-    return force, force > PRESSED_FORCE
+    return force, force > pressed_force()
 
 
 def first(flags):
@@ -65,7 +78,7 @@ STALLED_SPEED = 0.01  # m/s: the sponge crossing the board slower than 1 cm/s wh
 
 
 def stroke_figures(tcp_pos, command_pos, force, dt):
-    """Where a wipe's strokes are held back, from one episode's pressing steps (F_n > PRESSED_FORCE).
+    """Where a wipe's strokes are held back, from one episode's pressing steps (F_n > pressed_force()).
 
     tcp_pos, command_pos: (T, >=3) the TCP's position and the executed command's target at each step (world frame,
     m); force: (T,) F_n (N); dt: the control period (s). Medians over the pressing steps of: the TCP's and the
@@ -75,7 +88,7 @@ def stroke_figures(tcp_pos, command_pos, force, dt):
     command that stalls with it is the policy's."""
     tcp, cmd = np.asarray(tcp_pos, float), np.asarray(command_pos, float)
     force = np.asarray(force, float)
-    pressing = force > PRESSED_FORCE
+    pressing = force > pressed_force()
     pressing[len(force) - STROKE_WINDOW:] = False  # a speed needs the window after the step
     if not pressing.any():
         return {"pressing_steps": 0}

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from phaforce_bench.core.executor import ExecutorConfig
 from phaforce_bench.core.registry import get_task, method_class
 from phaforce_bench.reporting.summary import summary_path
 
@@ -60,6 +61,9 @@ class RunProfile:
     train_seeds: dict = field(default_factory=dict)
     # Where trainings run (train --device): "cpu", or "auto" (a GPU where the job's machine has one, else the CPU).
     train_device: str = "cpu"
+    # Sweeps the profile runs with its evaluations, as `--sweep` takes them ("PARAM=V1,V2,..."): part of the study,
+    # so its committed folder is what `run --profile <name>` makes (a --sweep of the same parameter replaces one).
+    sweeps: tuple = ()
 
     def seeds_of(self, method):
         """How many training seeds `method` gets (a derived variant: its source's)."""
@@ -71,11 +75,14 @@ RUN_PROFILES = {
     # The newcomer's first run (<= 20 min on 2 cores): charger demonstrations -> DP and PhaForce (the quick training
     # profile) -> 20 charger trials. PhaForce w/o Fast costs no training (PhaForce's own networks without the
     # corrector) and isolates what the force corrector does. Not wiping: within this budget no policy reaches the
-    # wiping phase of Wipe-ID (measured: BENCHMARKS.md, "The quick run"); `--tasks wipe-id wipe-ood` runs it anyway.
+    # wiping phase of Wipe-ID (see docs/running_a_study.md); `--tasks wipe-id wipe-ood` runs it anyway.
+    # Its sweeps: the socket misperceived by 0, 3 and 6 mm (what the force corrector recovers) and protocol v3's
+    # early stop against the count at the horizon.
     "quick": RunProfile("quick", "quick", tasks=("charger",), methods=("dp", "phaforce"),
                         ablations={"phaforce_wo_fast": ("charger", "usb", "wipe-id", "wipe-ood")},
-                        description="charger demos -> DP vs PhaForce (and PhaForce w/o Fast) on charger"),
-    # The whole study in state mode with the learning study's recipe (hours on this 2-core machine; resumable).
+                        description="charger demos -> DP vs PhaForce (and PhaForce w/o Fast) on charger",
+                        sweeps=("socket_offset=0,0.003,0.006", "early_stop=1,0")),
+    # The whole study in state mode with the `cpu` training profile's recipe (hours on a 2-core machine; resumable).
     # DP and PhaForce get 3 training seeds (Diffusion Policy's and robomimic's count), the other methods one.
     "cpu": RunProfile("cpu", "cpu", description="every task, method and ablation, state observations",
                       train_seeds={"dp": 3, "phaforce": 3}),
@@ -243,7 +250,7 @@ def _fit_jobs(add, profile, out, method, demo, data, collect, k):
 # Sweepable settings of the executor and the protocol -> (their eval options at a value, the largest value, the
 # evaluation's own setting). The early_stop sweep evaluates the same policies under protocol v3 (1) and to the
 # horizon (0, the count before v3).
-EXECUTOR_SWEEPS = {"latency_steps": (lambda v: ["--latency", str(v)], None, 0),
+EXECUTOR_SWEEPS = {"latency_steps": (lambda v: ["--latency", str(v)], None, ExecutorConfig().latency_steps),
                    "early_stop": (lambda v: [] if v else ["--no-early-stop"], 1, 1)}
 # TaskSpec fields a shifted copy of a task (train_task set) may change beside its environment's settings; any other
 # difference (horizon, phases, metrics, ...) makes its evaluation another experiment than the sweep point's.
@@ -270,6 +277,22 @@ def parse_sweep(text):
     if len(set(parsed)) != len(parsed):  # two jobs of one name would write one file (the runner keys jobs by name)
         raise ValueError(f"--sweep {text!r}: a value is given twice")
     return name, parsed
+
+
+def run_sweeps(profile, extra=(), profile_sweeps=True):
+    """[(param, values)] a run sweeps: the profile's own (RunProfile.sweeps; those no task of a narrowed run takes
+    are left out), unless profile_sweeps is False, then `extra` (--sweep texts), which replace the profile's
+    sweep of the same parameter. parse_sweep's errors for a bad text."""
+    sweeps = {}
+    for text in profile.sweeps if profile_sweeps else ():
+        param, values = parse_sweep(text)
+        if param in EXECUTOR_SWEEPS or any(param in get_task(t).env_parameters() and not get_task(t).train_task
+                                           for t in profile.tasks):
+            sweeps[param] = values
+    for text in extra:
+        param, values = parse_sweep(text)
+        sweeps[param] = values
+    return list(sweeps.items())
 
 
 def check_sweep_values(profile, param, values):
@@ -332,9 +355,8 @@ def sweep_point_source(profile, task, param, value):
     default, or the task's environment's); or a shifted copy's (a task of the run with train_task = task, e.g.
     Wipe-OOD) whose environment class is the task's or a subclass, whose environment settings equal the task's
     but for param = value, and whose declaration differs from the task's in nothing else (_COPY_FIELDS). Its trials
-    are then the point's trials, seed for seed: measured on the protocol-v2 `cpu` study, whose board_raise sweep
-    evaluated 0 and 0.03 on Wipe-ID again and gave trial for trial the Wipe-ID and Wipe-OOD records (100 of 100
-    trials each, every field but the run record and the task's name)."""
+    are then the point's trials, seed for seed: the same environment, settings and seeds, so evaluating the point
+    again would repeat those records trial for trial (see docs/running_a_study.md)."""
     if param in EXECUTOR_SWEEPS:
         return task if value == EXECUTOR_SWEEPS[param][2] else None
     spec = get_task(task)

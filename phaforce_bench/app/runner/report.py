@@ -27,16 +27,27 @@ from phaforce_bench.reporting.tables import (RecordError, all_rows, all_tables, 
 from phaforce_bench.lib.version import code_version
 
 
-def recorded_durations(out, jobs=()):
-    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished (run.json; {} if none): a job
-    stopped with its session and resumed by a later one (a training) counts all its parts. A finished training among
-    `jobs` counts at least the time its own logs carry over its sessions (logged_training_seconds): run.json kept
-    only the last part of a training resumed before it recorded interrupted parts, and none of one that another
-    process ran with the job's command."""
+def recorded_durations(out, jobs=(), machine=None):
+    """{job name: seconds} of the jobs earlier sessions of the run in `out` finished on this machine (run.json; {}
+    if none): a session whose record names another machine, or names none by its CPU family, model and stepping,
+    is left out (rates.same_machine; `machine`: the description to compare with, default this machine's), since
+    its seconds say nothing of this machine's. A job stopped with its session and resumed by a later one (a
+    training) counts all its parts. A finished training among `jobs` counts at least the time its own logs carry
+    over its sessions (logged_training_seconds): run.json kept only the last part of a training resumed before it
+    recorded interrupted parts, and none of one that another process ran with the job's command. Those logs are in
+    runs/, which is never committed: they were written where the folder is. A job finished by two sessions counts
+    the longer time (the later may only have found its work done, in seconds)."""
+    from phaforce_bench.app.runner.rates import same_machine
+
     path = Path(out) / "run.json"
     sessions = json.loads(path.read_text()).get("sessions", []) if path.exists() else []
-    done = {name: s for session in sessions for name, s in session.get("job_wall_s", {}).items()
-            if name not in session.get("failed", {})}
+    here = machine or machine_description()
+    sessions = [s for s in sessions if same_machine(s.get("machine"), here)]
+    done = {}
+    for session in sessions:  # a job finished in two sessions: the longer (a later one may have found it done)
+        for name, s in session.get("job_wall_s", {}).items():
+            if name not in session.get("failed", {}):
+                done[name] = max(s, done.get(name, 0.0))
     for session in sessions:
         for name, s in session.get("job_interrupted_s", {}).items():
             if name in done:

@@ -22,7 +22,8 @@ from dataclasses import replace
 from pathlib import Path
 
 POLL_S = 0.5
-# Rough durations (s) of a job of each kind before any of its kind has been timed on this machine, for the first ETA.
+# Rough durations (s) of a job of each kind where neither this machine's records nor a calibration (rates.py) give
+# one: the last resort of the first ETA.
 FIRST_GUESS_S = {"collect": 150.0, "train": 1200.0, "derive": 20.0, "eval": 400.0, "plot": 60.0,
                  "video": 120.0}
 
@@ -106,13 +107,18 @@ def _fmt(seconds):
 
 
 class Progress:
-    """Stage, job and an ETA. A job's estimate is its size (Job.work) times the mean seconds per unit of the
-    finished jobs of its kind and method (a PhaForce training sample costs more than a DP one), else of its kind,
-    else a first guess; `history` (job name -> seconds, the jobs an earlier session of the same run finished:
-    run.json) counts as finished, so a resumed run's first ETA comes from this machine's durations."""
+    """Stage, job and an ETA. A job's estimate (rates.py says where each figure comes from) is its size (Job.work)
+    times the mean seconds per unit of the finished jobs of its kind and method on this machine (a PhaForce training
+    sample costs more than a DP one), else the calibration's estimate of the job (`calibrated`: job name ->
+    seconds, rates.calibrate), else the rate of the nearest timed base class's method, else of its kind, else a
+    first guess; `history` (job name -> seconds, the jobs earlier sessions of the same run finished on this
+    machine: report.recorded_durations) counts as finished, so a resumed run's first ETA comes from this machine's
+    durations. The ETA is the end of the plan's schedule as the scheduler would run it with those estimates
+    (`schedule_end`): the jobs in order, each once its needs have ended and its slots are free."""
 
-    def __init__(self, jobs, workers, log, history=None, known=()):
+    def __init__(self, jobs, workers, log, history=None, known=(), calibrated=None):
         self.workers, self.log = workers, log
+        self.calibrated = dict(calibrated or {})
         self.seen = {}  # (kind, method) -> [seconds per unit of work]
         by_name = {j.name: j for j in (*known, *jobs)}  # known: jobs of the history outside this plan (other tasks)
         for name, seconds in (history or {}).items():
@@ -122,8 +128,15 @@ class Progress:
     def add(self, job, seconds):
         self.seen.setdefault((job.kind, job.method), []).append(seconds / job.work)
 
+    def timed(self, job):
+        """Whether this machine has timed a job of `job`'s kind and method (no calibration needed for it)."""
+        return bool(self.seen.get((job.kind, job.method)))
+
     def estimate(self, job):
-        rates = (self.seen.get((job.kind, job.method)) or self._rates_of_a_base(job)
+        rates = self.seen.get((job.kind, job.method))
+        if not rates and job.name in self.calibrated:
+            return self.calibrated[job.name]
+        rates = (rates or self._rates_of_a_base(job)
                  or [r for (kind, _), rs in self.seen.items() if kind == job.kind for r in rs])
         return job.work * sum(rates) / len(rates) if rates else FIRST_GUESS_S.get(job.kind, 60.0)
 
@@ -146,13 +159,50 @@ class Progress:
         return next((self.seen[(job.kind, timed[b])] for b in bases if b in timed), [])
 
     def eta(self, pending, running, now):
-        left = sum(self.estimate(j) for j in pending)
-        left += sum(max(self.estimate(j) - (now - start), 0.0) for j, start in running)
-        return left / max(1, min(self.workers, len(pending) + len(running)))
+        """Seconds until the last of `pending` and `running` ((job, start) pairs) ends: schedule_end with this
+        machine's estimates, a running job's less the time it has run."""
+        # a widened evaluation (_widened) splits its trials over its slots
+        left = {j.name: max(self.estimate(j) / (j.slots if j.kind == "eval" else 1) - (now - start), 0.0)
+                for j, start in running}
+        return schedule_end([j for j, _ in running], left, pending, self.estimate, self.workers)
 
     def event(self, what, job, done, total, pending, running, now):
         self.log(f"[{job.kind}] {job.name}: {what} ({done}/{total} jobs done, {len(running)} running; "
                  f"ETA {_fmt(self.eta(pending, running, now))})")
+
+
+def schedule_end(running, left, pending, estimate, workers):
+    """When the scheduler (run_jobs) would end `pending` after `running` (left: name -> seconds each has left),
+    each job taking estimate(job) seconds: the jobs started in list order as their needs end and their slots free
+    up, an evaluation that would leave slots idle widened over them (_widened: its trials split over the workers,
+    so its time divided). Needs outside these jobs count as ended; a job whose needs can never end (a cycle, a
+    job needing one of more slots than there are) adds its time spread over the workers."""
+    clock, active, order = 0.0, {}, list(pending)  # name -> (end time, slots)
+    for job in running:
+        active[job.name] = (left.get(job.name, 0.0), job.slots)
+    waiting = {j.name for j in order} | set(active)
+    while order:
+        used = sum(slots for _, slots in active.values())
+        for job in list(order):
+            if any(n in waiting for n in job.needs):
+                continue
+            if used + min(job.slots, workers) > workers:
+                continue
+            order.remove(job)
+            slots, seconds = min(job.slots, workers), estimate(job)
+            ready_others = any(not any(n in waiting for n in o.needs) for o in order)
+            if job.kind == "eval" and workers - used >= 2 and not ready_others:
+                slots = workers - used
+                seconds /= slots
+            active[job.name] = (clock + seconds, slots)
+            used += slots
+        if not active:  # nothing runs and nothing can start: what is left cannot be scheduled
+            return clock + sum(estimate(j) for j in order) / max(1, workers)
+        name, (end, _) = min(active.items(), key=lambda item: item[1][0])
+        clock = max(clock, end)
+        del active[name]
+        waiting.discard(name)
+    return max([clock] + [end for end, _ in active.values()])
 
 
 def up_to_date(jobs, keep_evaluations=False):
@@ -180,11 +230,11 @@ def up_to_date(jobs, keep_evaluations=False):
     return set(by_name) - run
 
 
-def plan_text(jobs, history=None, workers=2, keep_evaluations=False, known=()):
+def plan_text(jobs, history=None, workers=2, keep_evaluations=False, known=(), calibrated=None):
     """What a run would do, without doing it: each job, whether it is done or would run and its estimate (the
-    ETA's), and the total. known: Progress's."""
+    ETA's), and the total. known, calibrated: Progress's."""
     skipped = up_to_date(jobs, keep_evaluations)
-    progress = Progress(jobs, workers, log=None, history=history, known=known)
+    progress = Progress(jobs, workers, log=None, history=history, known=known, calibrated=calibrated)
     todo = [j for j in jobs if j.name not in skipped]
     lines = [f"{'done' if j.name in skipped else 'to run':7s} {j.name}"
              + ("" if j.name in skipped else f"  (~{_fmt(progress.estimate(j))})") for j in jobs]
@@ -204,12 +254,13 @@ def _widened(job, free, pending, finished):
 
 
 def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, history=None, keep_evaluations=False,
-             known=()):
+             known=(), calibrated=None):
     """Run `jobs` (phaforce_bench.app.runner.plan.Job, in dependency order); returns {"finished", "skipped", "failed"
     (name -> reason), "durations" (name -> s), "interrupted" (name -> s a job ran before the run was stopped),
     "wall_s"}. launch(job, logfile) -> Popen (tests replace it);
     on_change(that dict so far) after each job ends and when interrupted, so a record of the run survives a kill; history (job name ->
-    s, timed by earlier sessions) informs the ETA, with `known` the jobs it names outside this plan (Progress);
+    s, timed by earlier sessions on this machine) informs the ETA, with `known` the jobs it names outside this plan
+    and `calibrated` the calibration's estimates (Progress);
     keep_evaluations: up_to_date's."""
     started_at = time.monotonic()
     names = {j.name for j in jobs}
@@ -224,7 +275,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
     finished, failed, durations = set(skipped), {}, {}
     pending = [j for j in jobs if j.name not in skipped]
     running = {}  # name -> (job, process, start, logfile)
-    progress = Progress(jobs, workers, log, history, known)
+    progress = Progress(jobs, workers, log, history, known, calibrated)
 
     def so_far(interrupted=None):
         return {"finished": sorted(finished - skipped), "skipped": sorted(skipped), "failed": dict(failed),

@@ -43,9 +43,9 @@ class DiffusionHead(FrozenInference, nn.Module):
 
         At batch 1 on a CPU a denoising step is a few hundred small ops whose dispatch overhead rivals
         their arithmetic, and diffusers' step() adds Python around each of the 10 steps; the frozen
-        loop cuts both (BENCHMARKS.md) and gives the eager numbers (a test holds it to the diffusers
-        loop). One step is traced and the loop around it scripted: tracing the unrolled loop takes
-        ~7 s instead of ~1.5 s. Training always uses the eager network.
+        loop cuts both (docs/performance.md) and gives the eager numbers (a test holds it to the diffusers
+        loop). One step is traced and the loop around it scripted: tracing the unrolled loop would take
+        several times longer. Training always uses the eager network.
         """
         return super().optimize_for_inference(enabled)
 

@@ -29,8 +29,8 @@ class StepNorm(nn.LayerNorm):
     and leak future samples into past tokens."""
 
     def forward(self, x):
-        # contiguous(): Mish's backward on the transposed (strided) layout is ~10x slower on a CPU; this
-        # halves the TCN's training step (BENCHMARKS.md, "Cost").
+        # contiguous(): Mish's backward on the transposed (strided) layout is far slower on a CPU, and it
+        # makes up much of the TCN's training step (docs/performance.md).
         return super().forward(x.transpose(1, 2)).transpose(1, 2).contiguous()
 
 

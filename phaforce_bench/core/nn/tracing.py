@@ -6,13 +6,13 @@ eager numbers. One `FrozenCopy` per call site holds one copy per input signature
 device and a key of the caller's: a module called at two batch sizes, e.g. PhaForce's CAP on the
 planner's two frames and on the corrector's one, keeps two) and rebuilds them when any weight
 changes (parameter version counters move on every in-place update: optimiser steps, load_state_dict,
-EMA copies). One copy per signature, not one in all: alternating shapes re-traced at every call,
-and each trace kept memory (an evaluation grew to 11 GiB). Copies and pickles of the owner drop
+EMA copies). One copy per signature, not one in all: alternating shapes would re-trace at every call,
+and each trace keeps memory, so an evaluation would grow without bound. Copies and pickles of the owner drop
 them; they are rebuilt on demand.
 
 TorchScript is deprecated from PyTorch 2.9 on, and its warnings are silenced here on purpose: it is
-still the fastest batch-1 CPU path measured on this machine (a cpu-profile U-Net step: 1.4 ms frozen,
-2.2 ms under torch.compile after 15-37 s of compilation, 2.4 ms eager). The fast path is optional:
+still the fastest batch-1 CPU path, ahead of torch.compile (which also costs a long compilation) and of
+eager mode (docs/performance.md). The fast path is optional:
 the eager network is the reference, tests hold the copies to it, and it remains if TorchScript goes.
 """
 

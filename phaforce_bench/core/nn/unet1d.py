@@ -34,8 +34,8 @@ class Conv1d(nn.Conv1d):
     """nn.Conv1d (same parameters) that runs a single-sample inference call as one im2col matmul.
 
     At batch 1 and horizons of 4-16 steps PyTorch's CPU convolution spends more time in setup than in
-    arithmetic (measured: a 192-channel, 4-step, kernel-5 conv takes ~70 us, the same product as one
-    addmm ~28 us). Training and batched calls use the library convolution.
+    arithmetic: the same product as one addmm takes a fraction of the time. Training and batched calls use the
+    library convolution.
     """
 
     def forward(self, x):

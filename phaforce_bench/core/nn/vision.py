@@ -82,7 +82,7 @@ class MultiViewEncoder(nn.Module):
         for v in self.views:
             x = images[v].permute(0, 3, 1, 2).float() / 255.0  # (B, 3, H, W) in [0, 1]
             # contiguous: the permuted, cropped view is channels-last strided, on which the CPU
-            # convolutions and GroupNorm run ~2x slower (measured: 92 -> 45 ms for 3 views x 2 frames).
+            # convolutions and GroupNorm run about twice as slow (docs/performance.md).
             x = crop(x, self.crop_ratio, self.training).contiguous()
             feats.append(self.encoders[v](x))
         return torch.cat(feats, dim=-1)

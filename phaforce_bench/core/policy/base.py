@@ -44,8 +44,8 @@ class PolicyConfig:
     n_obs_steps: int = 2  # observation frames conditioning the planner
     # What the planner's proprio s_t says of the gripper: "none" or "width" (its measured opening). The
     # paper leaves s_t's content open; seen, the width feeds the planner's own gripper errors back (a width
-    # a few mm below open only ever means "closing" in the demonstrations) and DP closes in mid-air: drawer
-    # 0/20 with it, 17/20 without (BENCHMARKS.md, "Learning study").
+    # a few mm below open only ever means "closing" in the demonstrations) and DP closes in mid-air, so the
+    # default hides it (see docs/methods/dp.md).
     gripper_obs: str = "none"
     # How the gripper is commanded: "width" (any opening) or "levels" (the task's declared
     # TaskSpec.gripper_levels: targets and executed commands snapped to the nearest level).
@@ -111,16 +111,14 @@ PROFILES = {
     "paper": {},  # image obs, paper hyperparameters: for a GPU
     # U-Net widths: DP's up path never uses the full-resolution skip, so the half-resolution width
     # times H_a / 2 must exceed H_a x 10 action numbers or the net cannot even represent the chunk.
-    # cpu: the learning study's recipe, 16-19 min (DP) and 21-24 min (DP force-concat) per task on one
-    # core with two runs side by side;
-    # 6000 steps (~10-20 epochs of 80 demos; the width-seen drawer run's validation loss flattened
-    # there); the 1500- and 3000-step checkpoints are kept for the learning curves (BENCHMARKS.md, "Learning study").
+    # cpu: a state-mode recipe that trains a planner per task on one CPU core; 6000 steps (~10-20 epochs of 80
+    # demos, where the validation loss flattens); the 1500- and 3000-step checkpoints are kept for the learning
+    # curves (see docs/running_a_study.md).
     "cpu": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192),
             "batch_size": 64, "train_steps": 6000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250,
             "keep_checkpoints": (1500, 3000)},
     # quick: `run --profile quick`'s budget (<= 20 min for the whole run on 2 cores): the cpu networks, a third of
-    # its steps. Too few to solve wiping (DP's cpu learning curve is 0/20 on Wipe-ID at 1500 and 3000 steps);
-    # enough for the force figures (BENCHMARKS.md, "The quick run").
+    # its steps. Too few to solve wiping, enough for the force figures (see docs/running_a_study.md).
     "quick": {"obs_mode": "state", "d_model": 128, "unet_down_dims": (48, 96, 192), "batch_size": 64,
               "train_steps": 2000, "warmup_steps": 100, "lr": 5e-4, "checkpoint_every": 250},
     "smoke": {"obs_mode": "state", "d_model": 32, "unet_down_dims": (32, 64, 128), "batch_size": 8,
@@ -130,12 +128,10 @@ PROFILES = {
 
 # A profile's overrides for the policies of one task, by the task whose demonstrations train them (TaskSpec.demo_task:
 # Wipe-OOD's policy is Wipe-ID's): shared fields only, the same for every method, so the comparison stays fair.
-# cpu, wiping: twice the planner's budget. DP on the study's own data and seeds (one training seed, AMD EPYC): Wipe-ID
-# 16/20 at 12000 steps against 7/20 at the same run's 6000-step checkpoint (BENCHMARKS.md, "The wiping study"); that
-# checkpoint is kept for the learning curve. And the gripper seen as the grasp window's bit (on only while the fingers
-# hold a sponge-sized object): with the width hidden DP stalls at the grasp and PhaForce hops (closes, lifts, opens);
-# with the bit, Wipe-ID 47 -> 56 of 60 over DP seeds 0, 1 and PhaForce seed 1, paired (BENCHMARKS.md, "The grasp
-# window's bit at two DP seeds and one PhaForce seed").
+# cpu, wiping: twice the planner's budget, since wiping's longer episodes are still learning at 6000 steps (that
+# checkpoint is kept for the learning curve). And the gripper seen as the grasp window's bit (on only while the
+# fingers hold a sponge-sized object): with the width hidden the policies stall or grasp again at the sponge (see
+# docs/tasks/wipe-id.md).
 TASK_PROFILES = {
     "cpu": {"wipe-id": {"train_steps": 12000, "keep_checkpoints": (1500, 3000, 6000), "gripper_obs": "grasp_window"}},
 }

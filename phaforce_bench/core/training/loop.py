@@ -160,125 +160,182 @@ def _finished_summary(state, out_dir):
             "samples_per_s": state["samples_seen"] / wall if wall > 0 else float("nan"), "out_dir": str(out_dir)}
 
 
-def _train_stage(policy, stages, index, completed, config, base_config, base_trainable, train_data, val_data,
-                 out_dir, state, progress, device, log, extra_meta):
-    from tqdm import tqdm
+class _StageRun:
+    """One stage's training: its optimiser, schedule, shuffle, EMA and log, and where it stands (the step, the samples
+    seen, the losses), which a checkpoint saves whole and a resume restores before the first step."""
 
-    stage = stages[index]
-    state_path = out_dir / STATE_FILE
-    params = _select_parameters(policy, stages, index, base_trainable)
-    if not params:
-        raise ValueError(f"{policy.name}: stage {stage.name!r} has no trainable parameters")
-    optimizer = torch.optim.AdamW(params, lr=config.lr, betas=tuple(config.betas), weight_decay=config.weight_decay)
-    scheduler = make_lr_schedule(optimizer, config)
-    sampler = ShuffleSampler(len(train_data), config.seed + index)
-    batch_size = config.batch_size
-    # The DataLoader's own generator only seeds workers (none here); passing one keeps it off the global RNG.
-    loader = DataLoader(train_data, batch_size=batch_size, sampler=sampler, drop_last=len(train_data) > batch_size,
-                        num_workers=0, generator=torch.Generator(), pin_memory=uses_cuda(device))
-    val_loader = None
-    if val_data is not None and len(val_data):
-        val_loader = DataLoader(val_data, batch_size=batch_size, shuffle=False, num_workers=0,
-                                generator=torch.Generator())
+    def __init__(self, policy, stages, index, completed, config, base_config, base_trainable, train_data, val_data,
+                 out_dir, device, log, extra_meta):
+        self.policy, self.stage, self.index, self.multi = policy, stages[index], index, len(stages) > 1
+        self.config, self.base_config = config, base_config  # the stage's, and the run's (train_state.pt keeps it)
+        self.completed, self.train_data, self.out_dir = completed, train_data, out_dir
+        self.device, self.log, self.extra_meta = device, log, extra_meta
+        self.params = _select_parameters(policy, stages, index, base_trainable)
+        if not self.params:
+            raise ValueError(f"{policy.name}: stage {self.stage.name!r} has no trainable parameters")
+        self._make_optimisation(val_data)
+        self.step, self.samples_seen, self.elapsed_before = 0, 0, 0.0
+        self.last_loss, self.last_val, self.batches_in_epoch, self.smoothed = float("nan"), None, 0, None
+        self.ema = EMA(policy, power=config.ema_power, max_decay=config.ema_max_decay)
+        self.total = config.train_steps
+        what = f" [{self.stage.name}, stage {index + 1}/{len(stages)}]" if self.multi else ""
+        self.what = f"train {policy.name}" + what
 
-    step, samples_seen, elapsed_before, last_loss, last_val = 0, 0, 0.0, float("nan"), None
-    batches_in_epoch, smoothed = 0, None
-    ema = EMA(policy, power=config.ema_power, max_decay=config.ema_max_decay)
-    if state is not None:
-        ema.load_state_dict(state["ema"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        sampler.load_state_dict(state["sampler"])
-        step, samples_seen, elapsed_before = int(state["step"]), int(state["samples_seen"]), float(state["elapsed_s"])
-        last_loss, last_val, smoothed = state["final_loss"], state["val_loss"], state["smoothed_loss"]
-        batches_in_epoch = state["sampler"]["consumed"] // batch_size
-        set_rng_state(state["rng"], device)
-    multi = len(stages) > 1
-    log_file = f"log_{stage.name}.csv" if multi else LOG_FILE  # stages log different loss terms
-    csv_log = CsvLog(out_dir / log_file, resume_step=step if state is not None else None)
+    def _make_optimisation(self, val_data):
+        """AdamW over the stage's parameters, its LR schedule, the seeded shuffle and the data loaders."""
+        config, batch_size = self.config, self.config.batch_size
+        self.optimizer = torch.optim.AdamW(self.params, lr=config.lr, betas=tuple(config.betas),
+                                           weight_decay=config.weight_decay)
+        self.scheduler = make_lr_schedule(self.optimizer, config)
+        self.sampler = ShuffleSampler(len(self.train_data), config.seed + self.index)
+        # The DataLoader's own generator only seeds workers (none here); passing one keeps it off the global RNG.
+        self.loader = DataLoader(self.train_data, batch_size=batch_size, sampler=self.sampler,
+                                 drop_last=len(self.train_data) > batch_size, num_workers=0,
+                                 generator=torch.Generator(), pin_memory=uses_cuda(self.device))
+        self.val_loader = None
+        if val_data is not None and len(val_data):
+            self.val_loader = DataLoader(val_data, batch_size=batch_size, shuffle=False, num_workers=0,
+                                         generator=torch.Generator())
 
-    total = config.train_steps
-    log_every = max(1, config.checkpoint_every // ROWS_PER_CHECKPOINT)
-    n_params = sum(p.numel() for p in params)
-    what = f"train {policy.name}" + (f" [{stage.name}, stage {index + 1}/{len(stages)}]" if multi else "")
-    log(f"{what}: {n_params:,} parameters, {len(train_data)} training samples, batch {batch_size}, "
-        f"steps {step} -> {total} on {device}; writing {out_dir}")
+    def restore(self, state):
+        """Continue from train_state.pt's `state` of this stage: the EMA, optimiser, schedule, shuffle position,
+        progress and RNG states as the checkpoint left them."""
+        self.ema.load_state_dict(state["ema"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        self.sampler.load_state_dict(state["sampler"])
+        self.step, self.samples_seen = int(state["step"]), int(state["samples_seen"])
+        self.elapsed_before = float(state["elapsed_s"])
+        self.last_loss, self.last_val, self.smoothed = state["final_loss"], state["val_loss"], state["smoothed_loss"]
+        self.batches_in_epoch = state["sampler"]["consumed"] // self.config.batch_size
+        set_rng_state(state["rng"], self.device)
 
-    def checkpoint(elapsed):
-        meta = {**extra_meta, "stage": stage.name, "stages_completed": completed + ([stage.name] if step >= total else []),
-                "step": step, "train_samples": len(train_data), "samples_seen": samples_seen,
-                "wall_time_s": elapsed, "final_loss": last_loss, "val_loss": last_val}
-        save_policy(ema.model, out_dir / POLICY_FILE, meta)
-        write_train_state(state_path, {
-            "method": policy.name, "config": config_dict(base_config), "stage": stage.name,
-            "completed_stages": list(completed), "step": step, "samples_seen": samples_seen, "elapsed_s": elapsed,
-            "final_loss": last_loss, "val_loss": last_val, "smoothed_loss": smoothed,
-            "model": policy.state_dict(), "ema": ema.state_dict(), "optimizer": optimizer.state_dict(),
-            "scheduler": scheduler.state_dict(), "sampler": sampler.state_dict(batches_in_epoch * batch_size),
-            "rng": rng_state(device),
+    def open_log(self, resumed):
+        """The stage's CSV log (a resumed one continues after its step) and the run's opening line."""
+        log_file = f"log_{self.stage.name}.csv" if self.multi else LOG_FILE  # stages log different loss terms
+        self.csv_log = CsvLog(self.out_dir / log_file, resume_step=self.step if resumed else None)
+        n_params = sum(p.numel() for p in self.params)
+        self.log(f"{self.what}: {n_params:,} parameters, {len(self.train_data)} training samples, batch "
+                 f"{self.config.batch_size}, steps {self.step} -> {self.total} on {self.device}; "
+                 f"writing {self.out_dir}")
+
+    def checkpoint(self, elapsed):
+        """policy.pt (the EMA weights) and train_state.pt (everything a resume needs), each written atomically."""
+        stage = self.stage.name
+        meta = {**self.extra_meta, "stage": stage,
+                "stages_completed": self.completed + ([stage] if self.step >= self.total else []),
+                "step": self.step, "train_samples": len(self.train_data), "samples_seen": self.samples_seen,
+                "wall_time_s": elapsed, "final_loss": self.last_loss, "val_loss": self.last_val}
+        save_policy(self.ema.model, self.out_dir / POLICY_FILE, meta)
+        write_train_state(self.out_dir / STATE_FILE, {
+            "method": self.policy.name, "config": config_dict(self.base_config), "stage": stage,
+            "completed_stages": list(self.completed), "step": self.step, "samples_seen": self.samples_seen,
+            "elapsed_s": elapsed, "final_loss": self.last_loss, "val_loss": self.last_val,
+            "smoothed_loss": self.smoothed, "model": self.policy.state_dict(), "ema": self.ema.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
+            "sampler": self.sampler.state_dict(self.batches_in_epoch * self.config.batch_size),
+            "rng": rng_state(self.device),
         })
 
-    started = time.perf_counter()
-    window = Window()
-    bar = tqdm(total=total, initial=min(step, total), desc=what, unit="step", dynamic_ncols=True, disable=not progress)
-    batches = iter(loader)
-    try:
-        while step < total:
-            try:
-                batch = next(batches)
-            except StopIteration:  # the epoch is over (or, after a resume, its rest was empty)
-                batches, batches_in_epoch = iter(loader), 0
-                continue
-            batches_in_epoch += 1
-            check_finite(batch, step + 1)
-            n = _batch_size(batch)
-            loss, logs = policy.stage_loss(stage.name, to_device(batch, device))
-            loss_value = float(loss.detach())
-            if not math.isfinite(loss_value):
-                raise ValueError(f"loss is {loss_value} at step {step + 1}: refusing to take the optimiser step "
-                                 f"(learning rate too high, or a bad batch?)")
-            lr = optimizer.param_groups[0]["lr"]
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            scheduler.step()
-            ema.update(policy)
-            step, samples_seen = step + 1, samples_seen + n
-            window.add(loss_value, logs or {}, n)
-            smoothed = loss_value if smoothed is None else LOSS_SMOOTHING * smoothed + (1 - LOSS_SMOOTHING) * loss_value
+    def optimise(self, batch):
+        """One optimiser step on `batch` (the EMA follows); (the loss, the policy's loss terms, the batch's size)."""
+        check_finite(batch, self.step + 1)
+        n = _batch_size(batch)
+        loss, logs = self.policy.stage_loss(self.stage.name, to_device(batch, self.device))
+        loss_value = float(loss.detach())
+        if not math.isfinite(loss_value):
+            raise ValueError(f"loss is {loss_value} at step {self.step + 1}: refusing to take the optimiser step "
+                             f"(learning rate too high, or a bad batch?)")
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        self.scheduler.step()
+        self.ema.update(self.policy)
+        self.step, self.samples_seen = self.step + 1, self.samples_seen + n
+        self.smoothed = (loss_value if self.smoothed is None
+                         else LOSS_SMOOTHING * self.smoothed + (1 - LOSS_SMOOTHING) * loss_value)
+        return loss_value, logs, n
 
-            elapsed = elapsed_before + time.perf_counter() - started
-            bar.update(1)
-            bar.set_postfix(loss=f"{smoothed:.4g}", samples_per_s=f"{(samples_seen / max(elapsed, 1e-9)):.0f}",
-                            refresh=False)
-            keep = step in config.keep_checkpoints
-            is_checkpoint = step % config.checkpoint_every == 0 or step == total or keep
-            if step % log_every == 0 or is_checkpoint:
-                row = window.row(step, lr, elapsed)
-                last_loss = row["loss"]
-                if is_checkpoint and val_loader is not None:
-                    last_val = row["val_loss"] = validation_loss(ema.model, val_loader, device, step, stage.name)
-                csv_log.write(row)
-                window = Window()
-            if is_checkpoint:
-                checkpoint(elapsed_before + time.perf_counter() - started)
-            if keep:  # a learning-curve point: this step's EMA policy, kept beside the latest
-                shutil.copyfile(out_dir / POLICY_FILE, out_dir / kept_policy_file(step, stage.name if multi else None))
-    except KeyboardInterrupt:
-        log(f"{what}: interrupted at step {step}; resume continues from the last checkpoint")
-        raise
-    finally:
-        bar.close()
+    def record(self, window, lr, elapsed, is_checkpoint):
+        """The log row of the steps in `window` (with the validation loss at a checkpoint); a fresh window."""
+        row = window.row(self.step, lr, elapsed)
+        self.last_loss = row["loss"]
+        if is_checkpoint and self.val_loader is not None:
+            self.last_val = row["val_loss"] = validation_loss(self.ema.model, self.val_loader, self.device,
+                                                              self.step, self.stage.name)
+        self.csv_log.write(row)
+        return Window()
 
-    wall = elapsed_before + time.perf_counter() - started
-    if state is not None and int(state["step"]) >= total:
-        wall = elapsed_before  # nothing left to do: report the finished stage
-    summary = {"steps": step, "final_loss": last_loss, "wall_time_s": wall,
-               "samples_per_s": samples_seen / wall if wall > 0 else float("nan"), "out_dir": str(out_dir)}
-    val = f", val loss {last_val:.4g}" if last_val is not None else ""
-    log(f"{what}: {step} steps in {wall:.1f} s ({summary['samples_per_s']:.0f} samples/s), "
-        f"final loss {last_loss:.4g}{val}; EMA policy in {out_dir / POLICY_FILE}")
-    return ema, summary
+    def run(self, progress):
+        """Train to the stage's step count: log every checkpoint_every / ROWS_PER_CHECKPOINT steps, checkpoint every
+        checkpoint_every steps, at the end and at each kept step (a learning-curve point, policy_step<N>.pt)."""
+        from tqdm import tqdm
+
+        config, total = self.config, self.total
+        log_every = max(1, config.checkpoint_every // ROWS_PER_CHECKPOINT)
+        self.started = time.perf_counter()
+        window = Window()
+        bar = tqdm(total=total, initial=min(self.step, total), desc=self.what, unit="step", dynamic_ncols=True,
+                   disable=not progress)
+        batches = iter(self.loader)
+        try:
+            while self.step < total:
+                try:
+                    batch = next(batches)
+                except StopIteration:  # the epoch is over (or, after a resume, its rest was empty)
+                    batches, self.batches_in_epoch = iter(self.loader), 0
+                    continue
+                self.batches_in_epoch += 1
+                lr = self.optimizer.param_groups[0]["lr"]
+                loss_value, logs, n = self.optimise(batch)
+                window.add(loss_value, logs or {}, n)
+                elapsed = self.elapsed()
+                bar.update(1)
+                bar.set_postfix(loss=f"{self.smoothed:.4g}",
+                                samples_per_s=f"{(self.samples_seen / max(elapsed, 1e-9)):.0f}", refresh=False)
+                keep = self.step in config.keep_checkpoints
+                is_checkpoint = self.step % config.checkpoint_every == 0 or self.step == total or keep
+                if self.step % log_every == 0 or is_checkpoint:
+                    window = self.record(window, lr, elapsed, is_checkpoint)
+                if is_checkpoint:
+                    self.checkpoint(self.elapsed())
+                if keep:  # a learning-curve point: this step's EMA policy, kept beside the latest
+                    kept = kept_policy_file(self.step, self.stage.name if self.multi else None)
+                    shutil.copyfile(self.out_dir / POLICY_FILE, self.out_dir / kept)
+        except KeyboardInterrupt:
+            self.log(f"{self.what}: interrupted at step {self.step}; resume continues from the last checkpoint")
+            raise
+        finally:
+            bar.close()
+
+    def elapsed(self):
+        """Seconds the stage has trained, over all its sessions."""
+        return self.elapsed_before + time.perf_counter() - self.started
+
+    def summary(self, state):
+        """The stage's summary (its wall time over all sessions), logged; a stage resumed finished reports itself."""
+        wall = self.elapsed()
+        if state is not None and int(state["step"]) >= self.total:
+            wall = self.elapsed_before  # nothing left to do: report the finished stage
+        summary = {"steps": self.step, "final_loss": self.last_loss, "wall_time_s": wall,
+                   "samples_per_s": self.samples_seen / wall if wall > 0 else float("nan"),
+                   "out_dir": str(self.out_dir)}
+        val = f", val loss {self.last_val:.4g}" if self.last_val is not None else ""
+        self.log(f"{self.what}: {self.step} steps in {wall:.1f} s ({summary['samples_per_s']:.0f} samples/s), "
+                 f"final loss {self.last_loss:.4g}{val}; EMA policy in {self.out_dir / POLICY_FILE}")
+        return summary
+
+
+def _train_stage(policy, stages, index, completed, config, base_config, base_trainable, train_data, val_data,
+                 out_dir, state, progress, device, log, extra_meta):
+    """Train stage `index` (from `state`, its train_state.pt, when resumed); (its EMA, its summary)."""
+    run = _StageRun(policy, stages, index, completed, config, base_config, base_trainable, train_data, val_data,
+                    out_dir, device, log, extra_meta)
+    if state is not None:
+        run.restore(state)
+    run.open_log(resumed=state is not None)
+    run.run(progress)
+    return run.ema, run.summary(state)
 
 
 def check_config(config, train_data):

@@ -40,13 +40,13 @@ class PhaForceConfig(PolicyConfig):
     # Fast (Sec. III-D)
     use_fast: bool = True  # False: no Fast corrector (w/o Fast)
     fast_hidden: int = 128
-    # Fast's own TCN: 32 channels keep its f_c call under 1 ms on one CPU core (128 channels: 3.7 ms, BENCHMARKS.md)
+    # Fast's own TCN: narrow, so its f_c call fits well inside a control period on one CPU core (docs/performance.md)
     fast_force_hidden: int = 32
     action_history: int = ACTION_HISTORY  # steps of h_t^slow
     fast_train_steps: int = 20_000
     profiles: ClassVar[dict] = {
-        # cap_vision_width 16: three width-16 ResNet-18s take 14 ms per frame on one core (width 64: 56 ms), so
-        # CAP fits the 41.7 ms control period in image mode on a CPU (BENCHMARKS.md, "PhaForce: speed").
+        # cap_vision_width 16: narrow ResNet-18s, so CAP's three views fit the 41.7 ms control period in image mode
+        # on one CPU core (docs/performance.md).
         "cpu": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64, "cap_vision_width": 16,
                 "cap_train_steps": 1500, "fast_train_steps": 1500},
         "quick": {"force_hidden": 32, "d_force": 64, "cap_hidden": 128, "fast_hidden": 64, "cap_vision_width": 16,
@@ -56,9 +56,8 @@ class PhaForceConfig(PolicyConfig):
     }
 
     # cpu, wiping: CAP trained on height-jittered frames. The demonstrations' board stands at one height, so a CAP
-    # trained on them reads contact from the TCP's height, and on the raised board read no contact in 5 of 14
-    # pressing trials, which shuts Fast's route and Slow's force gate; with 4 cm of jitter it reads the wrench
-    # (p_c >= 0.97) and the wiping rows of BENCHMARKS.md ("The wiping study", third and fourth sessions) use it.
+    # trained on them can read contact from the TCP's height and miss it on the raised board, which shuts Fast's
+    # route and Slow's force gate; 4 cm of jitter leaves it the wrench (see docs/methods/phaforce.md).
     task_profiles: ClassVar[dict] = {"cpu": {"wipe-id": {"cap_height_jitter": 0.04}}}
 
     def __post_init__(self):

@@ -15,8 +15,8 @@ f_c: CAP on the current frame, then Fast's c_t routed to delta_xi_t, integrated 
 (T_t = T_slow o Delta T_fast). The phase belief used (uniform for w/o PB) is what correct() reports. The pose that
 correct() is handed, and keeps as h_t^slow, is the slow pose with Fast's standing offset (T_slow o Delta T_{t-1}):
 the command as the demonstrations' h_t^slow was, executed. With the bare slow pose, the plan-to-TCP gap (in
-contact, the compression F / K, which Fast learns to read) grew with Fast's own offset: a wiping corrector that
-read most of the force there withdrew past its target and left the board (BENCHMARKS.md, wiping study, 4th session).
+contact, the compression F / K, which Fast learns to read) would grow with Fast's own offset, and a wiping corrector
+that reads the force there would withdraw past its target (see docs/methods/phaforce.md).
 """
 
 import numpy as np
