@@ -692,12 +692,16 @@ def test_a_dry_run_calibrates_only_what_this_machines_records_in_the_folder_do_n
                         {j.name: 1.0 for j in jobs})
     out = tmp_path / "q"
     shutil.copytree(Path(__file__).resolve().parents[1] / "results" / "quick", out)  # as a fresh clone has it
-    argv = ["run", "--profile", "quick", "--out", str(out), "--dry-run", "--no-profile-sweeps"]
-    assert main(argv) == 0  # its sessions name no CPU family: not this machine's for sure
-    assert len(asked[-1]) == 8 and "calibrating: 8 jobs" in capsys.readouterr().out
     record = json.loads((out / "run.json").read_text())
-    for session in record["sessions"]:
-        session["machine"] = machine_description()
+    first = record["sessions"][0]  # the committed run of the 8 jobs (512 s), made before records named the CPU family
+    assert first["jobs_run"] == 8 and "family" not in first["machine"]
+    for session in record["sessions"]:  # every session of a machine whose description names no CPU family
+        session["machine"] = first["machine"]
+    (out / "run.json").write_text(json.dumps(record))
+    argv = ["run", "--profile", "quick", "--out", str(out), "--dry-run", "--no-profile-sweeps"]
+    assert main(argv) == 0  # not this machine's for sure: every job calibrated
+    assert len(asked[-1]) == 8 and "calibrating: 8 jobs" in capsys.readouterr().out
+    record["sessions"] = [dict(first, machine=machine_description())]
     (out / "run.json").write_text(json.dumps(record))
     assert main(argv) == 0 and len(asked) == 1  # every job timed here before: no calibration
     assert "ETA 0:08:" in capsys.readouterr().out.splitlines()[-1]  # the committed 512 s, scheduled
