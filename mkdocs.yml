@@ -59,3 +59,4 @@ nav:
       - Protocol v3: notebook/protocol_v3.md
       - The wiping study: notebook/wiping_study.md
       - Speed and scale: notebook/speed_and_scale.md
+      - Reading the RDP reference: notebook/rdp_reference.md
