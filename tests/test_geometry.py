@@ -390,3 +390,37 @@ def test_a_half_turn_symmetric_angle_wraps_to_minus_half_pi_up_to_half_pi():
     assert np.all((-np.pi / 2 <= wrapped) & (wrapped < np.pi / 2))
     np.testing.assert_allclose(np.cos(2 * wrapped), np.cos(2 * angles), atol=1e-12)  # the same up to a half turn
     assert g.wrap_half_turn(np.pi / 2) == pytest.approx(-np.pi / 2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(unit_quats(), unit_quats(), st.integers(0, 2**31 - 1))
+def test_actions_in_the_frame_of_a_pose_round_trip_exactly(q_ref, q_a, seed):
+    """The relative action frame: a chunk expressed in the latest TCP pose's frame and mapped back with
+    that pose is the chunk again, the width untouched; the reference itself becomes the identity."""
+    from phaforce_bench.lib.geometry import actions_from_frame, actions_in_frame
+
+    rng = np.random.default_rng(seed)
+    ref = np.concatenate([rng.normal(0, 0.5, 3), q_ref])
+    chunk = np.concatenate([rng.normal(0, 0.5, (16, 3)), np.tile(q_a, (16, 1)), rng.uniform(0, 0.1, (16, 1))], -1)
+    rel = actions_in_frame(chunk, ref)
+    back = actions_from_frame(rel, ref)
+    np.testing.assert_allclose(back[:, :3], chunk[:, :3], atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.sum(back[:, 3:7] * chunk[:, 3:7], -1)), 1.0, atol=1e-9)  # q and -q: one
+    np.testing.assert_array_equal(rel[:, 7], chunk[:, 7])
+    own = actions_in_frame(np.concatenate([ref, [0.05]]), ref)
+    np.testing.assert_allclose(own[:3], 0.0, atol=1e-9)
+    np.testing.assert_allclose(abs(own[6]), 1.0, atol=1e-9)
+
+
+def test_a_relative_chunk_moves_with_the_reference_pose():
+    """The same relative chunk under a reference 3 cm higher is the same world chunk 3 cm higher (a pure
+    translation of the reference translates every action), and a yawed reference turns the chunk about it."""
+    from phaforce_bench.lib.geometry import actions_from_frame, tcp_down_quat, yaw_to_quat
+
+    ref = np.concatenate([[0.5, 0.0, 0.2], tcp_down_quat(0.0)])
+    rel = np.array([[0.01, 0.02, 0.03, 0, 0, 0, 1, 0.06], [0.0, -0.01, 0.05, *yaw_to_quat(0.2), 0.02]])
+    world = actions_from_frame(rel, ref)
+    higher = actions_from_frame(rel, ref + np.array([0, 0, 0.03, 0, 0, 0, 0]))
+    np.testing.assert_allclose(higher[:, :3] - world[:, :3], [[0, 0, 0.03]] * 2, atol=1e-12)
+    np.testing.assert_allclose(higher[:, 3:], world[:, 3:], atol=1e-12)
+    np.testing.assert_allclose(world[0, :3], ref[:3] + g.quat_to_mat(ref[3:]) @ rel[0, :3], atol=1e-12)

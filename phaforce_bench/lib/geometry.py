@@ -411,3 +411,30 @@ def action10_to_action8(a) -> np.ndarray:
     """Diffusion action (pos 3, rot6d 6, width 1) -> env action with canonical quat (w >= 0).  (..., 10) -> (..., 8)."""
     a = _f64(a)
     return np.concatenate([a[..., :3], rot6d_to_quat(a[..., 3:9]), a[..., 9:10]], -1)
+
+
+def _reference(actions, ref_pose):
+    """(actions, the reference's position and unit quaternion with an axis for the chunk's steps where `actions`
+    has one more leading axis than `ref_pose`)."""
+    a, ref = _f64(actions), _f64(ref_pose)
+    p, q = ref[..., :3], quat_normalize(ref[..., 3:7])
+    if a.ndim > ref.ndim:
+        p, q = p[..., None, :], q[..., None, :]
+    return a, p, q
+
+
+def actions_in_frame(actions, ref_pose) -> np.ndarray:
+    """Actions (pos 3, quat xyzw 4, width 1) expressed in the frame of the pose `ref_pose` (pos 3, quat 4): each pose
+    becomes T_ref^-1 T_a (UMI's and RDP's relative action frame, the latest observed TCP pose as the reference); the
+    width, not a pose, stays as it is.  (..., 8), (..., 7) -> (..., 8); one reference may serve a chunk (..., H, 8)."""
+    a, p_ref, q_ref = _reference(actions, ref_pose)
+    p, q = pose_compose(*pose_inverse(p_ref, q_ref), a[..., :3], a[..., 3:7])
+    return np.concatenate([p, q, a[..., 7:]], -1)
+
+
+def actions_from_frame(actions, ref_pose) -> np.ndarray:
+    """The inverse of actions_in_frame: relative actions mapped back to the world with T_ref T_rel (the reference
+    being the TCP pose of the instant the plan's observation was taken).  (..., 8), (..., 7) -> (..., 8)."""
+    a, p_ref, q_ref = _reference(actions, ref_pose)
+    p, q = pose_compose(p_ref, q_ref, a[..., :3], a[..., 3:7])
+    return np.concatenate([p, q, a[..., 7:]], -1)
