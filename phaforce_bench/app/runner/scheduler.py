@@ -189,12 +189,9 @@ def schedule_end(running, left, pending, estimate, workers):
             if used + min(job.slots, workers) > workers:
                 continue
             order.remove(job)
-            slots, seconds = min(job.slots, workers), estimate(job)
-            ready_others = any(not any(n in waiting for n in o.needs) for o in order)
-            if job.kind == "eval" and workers - used >= 2 and not ready_others:
-                slots = workers - used
-                seconds /= slots
-            active[job.name] = (clock + seconds, slots)
+            seconds, widened = estimate(job), _widened(job, workers - used, order, lambda n: n not in waiting)
+            slots = min(job.slots, workers) if widened is job else widened.slots
+            active[job.name] = (clock + (seconds if widened is job else seconds / slots), slots)
             used += slots
         if not active:  # nothing runs and nothing can start: what is left cannot be scheduled
             return clock + sum(estimate(j) for j in order) / max(1, workers)
@@ -243,12 +240,13 @@ def plan_text(jobs, history=None, workers=2, keep_evaluations=False, known=(), c
     return "\n".join(lines)
 
 
-def _widened(job, free, pending, finished):
+def _widened(job, free, pending, ended):
     """An evaluation that would leave slots idle (nothing else can start now) takes them all, as `eval --workers`:
-    its records are the same for any number of workers (tested), so only its duration changes."""
+    its records are the same for any number of workers (tested), so only its duration changes. ended(name): whether
+    the job of that name has ended (the run's, and the ETA's schedule_end)."""
     if job.kind != "eval" or free < 2 or "--workers" in job.argv:
         return job
-    if any(all(n in finished for n in other.needs) for other in pending):
+    if any(all(ended(n) for n in other.needs) for other in pending):
         return job
     return replace(job, argv=[*job.argv, "--workers", str(free)], slots=free)
 
@@ -296,7 +294,7 @@ def run_jobs(jobs, out, workers=2, log=print, launch=launch, on_change=None, his
                 used = sum(j.slots for j, _, _, _ in running.values())
                 if used + min(job.slots, workers) <= workers and all(n in finished for n in job.needs):
                     pending.remove(job)
-                    job = _widened(job, workers - used, pending, finished)
+                    job = _widened(job, workers - used, pending, finished.__contains__)
                     path = _log_path(out, job)
                     path.parent.mkdir(parents=True, exist_ok=True)
                     logfile = path.open("a")
