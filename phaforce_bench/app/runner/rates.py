@@ -129,10 +129,6 @@ def _cpu_seconds(call):
     return time.process_time() - start
 
 
-def _owned(name, prefixes):
-    return any(name == p or name.startswith(p + ".") for p in prefixes)
-
-
 def _training_rates(method, data, profile):
     """{stage: CPU seconds per training step} of `method` under `profile` on the dataset `data`: a batch drawn, the
     stage's loss, its backward pass over the stage's own parameters (the earlier stages' frozen, as the training
@@ -142,20 +138,18 @@ def _training_rates(method, data, profile):
     from torch.utils.data import DataLoader
 
     from phaforce_bench.app.train import build_training
+    from phaforce_bench.core.training.loop import select_parameters, stage_config
 
     setup = build_training(method, data, profile=profile)
     policy = setup.policy.train()
     stages = tuple(policy.training_stages())
+    base_trainable = {name for name, p in policy.named_parameters() if p.requires_grad}
     rates = {}
     for index, stage in enumerate(stages):
-        config = (type(setup.config).from_dict({**setup.config.to_dict(), **stage.overrides}) if stage.overrides
-                  else setup.config)
-        earlier = [m for s in stages[:index] for m in (s.trainable or ("",))]
-        for name, p in policy.named_parameters():
-            p.requires_grad_(_owned(name, stage.trainable) if stage.trainable
-                             else not ("" in earlier or _owned(name, earlier)))
+        config = stage_config(setup.config, stage)
+        params = select_parameters(policy, stages, index, base_trainable)  # the earlier stages frozen, as trained
         policy.begin_stage(stage.name, setup.train_data)
-        optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
+        optimizer = torch.optim.AdamW(params, lr=config.lr)
         loader = DataLoader(setup.train_data, batch_size=config.batch_size, shuffle=True, drop_last=True)
         batches = iter(loader)
 

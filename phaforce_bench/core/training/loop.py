@@ -57,7 +57,8 @@ ROWS_PER_CHECKPOINT = 10  # log.csv gets a row every checkpoint_every / 10 steps
 LOSS_SMOOTHING = 0.95  # progress bar: exponential smoothing of the per-step loss
 
 
-def _stage_config(config, stage):
+def stage_config(config, stage):
+    """`config` with the stage's overrides applied (the stage's own copy; `config` itself where it has none)."""
     if not stage.overrides:
         return config
     return type(config).from_dict({**config.to_dict(), **stage.overrides})
@@ -78,7 +79,7 @@ def _owned(name, prefixes):
     return any(name == p or name.startswith(p + ".") for p in prefixes)
 
 
-def _select_parameters(policy, stages, index, base_trainable):
+def select_parameters(policy, stages, index, base_trainable):
     """Set requires_grad for stage `index`: its own parameters train, everything else is frozen."""
     stage = stages[index]
     earlier = [m for s in stages[:index] for m in (s.trainable or ("",))]
@@ -109,7 +110,7 @@ def train(policy, train_data, out_dir, config=None, val_data=None, resume=False,
     stages = tuple(policy.training_stages())
     _check_stages(policy, stages)
     for stage in stages:
-        check_config(_stage_config(config, stage), train_data)
+        check_config(stage_config(config, stage), train_data)
     out_dir = Path(out_dir)
     state_path = out_dir / STATE_FILE
     if resume:
@@ -142,7 +143,7 @@ def train(policy, train_data, out_dir, config=None, val_data=None, resume=False,
                     seed_everything(config.seed + index)  # a fresh stage draws the same numbers resumed or not
                 policy.begin_stage(stage.name, train_data)
             ema, summaries[stage.name] = _train_stage(
-                policy, stages, index, completed, _stage_config(config, stage), config, base_trainable,
+                policy, stages, index, completed, stage_config(config, stage), config, base_trainable,
                 train_data, val_data, out_dir, resume_state, progress, device, log, dict(meta or {}))
             completed.append(stage.name)
             if index + 1 < len(stages):
@@ -170,7 +171,7 @@ class _StageRun:
         self.config, self.base_config = config, base_config  # the stage's, and the run's (train_state.pt keeps it)
         self.completed, self.train_data, self.out_dir = completed, train_data, out_dir
         self.device, self.log, self.extra_meta = device, log, extra_meta
-        self.params = _select_parameters(policy, stages, index, base_trainable)
+        self.params = select_parameters(policy, stages, index, base_trainable)
         if not self.params:
             raise ValueError(f"{policy.name}: stage {self.stage.name!r} has no trainable parameters")
         self._make_optimisation(val_data)
